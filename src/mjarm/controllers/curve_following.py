@@ -1,0 +1,164 @@
+"""Velocity curve following with an adaptive second-order model (seed 000, ch. III-IV).
+
+Kalogiros (1987).  For each joint (vectorised over joints, any number of them):
+
+* ideal model, eq. 3.2:            C̈ = Km·V   (C in motor rad; the model state is integrated exactly
+                                    over each physics step with V held, i.e. C += Ċh + ½KmVh²);
+* commanded velocity, eq. 3.14:    Ẋ = sign(E)·A·K1·sqrt|E|,  E = R − C,  A = sqrt(2·Km0·Vsat) (3.12),
+                                    A fixed from the initial Km0 (the listing computes it in INITIAL);
+* saturating amplifier (App. C):   V = LIMIT(−Vsat, Vsat, K2·(Ẋ − K·Ċ));
+* every sample T (ch. IV.C):       if the model has not reached the curve (switch test: |Ċ| > |Ẋ|
+                                    with the same sign; the listing's ``IF (CDOT.GT.XDOT) SW=1`` for
+                                    positive moves), Km ← 2·|CR − CR₀| / (Vsat·(N·T)²)  (eq. 4.9, with
+                                    |V| = Vsat during full acceleration); then the model state is reset
+                                    to the motor's: C ← CR, Ċ ← ĊR.
+* ĊR is either the measured velocity (as the listings do) or the estimator of eqs. 4.10-4.11
+  (``velocity="estimator"``): ĊR(N) = 2[CR(N) − CR(N−1)]/T − ĊR(N−1) with ĊR(N−1) first recomputed
+  as [CR(N) − CR(N−2)]/(2T) once two samples are known, and replaced by the model velocity at the
+  sample where the switch occurs (the text's switching correction).
+
+A new command (a change of R) starts a new move: N, the switch flag and Km are reset.
+"""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..errors import ParameterError, check_finite_number
+
+
+class JointEncoders:
+    """Motor-shaft angle and rate through each actuator's joint transmission: θ = gear·q.
+
+    Reads ``qpos``/``qvel`` (the state at the current time); ``data.actuator_length`` would be one
+    step stale after ``mj_step``.
+    """
+
+    def __init__(self, model: mujoco.MjModel, actuator_names):
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in actuator_names]
+        if min(ids) < 0:
+            raise KeyError(f"unknown actuator in {list(actuator_names)}")
+        jnt = model.actuator_trnid[ids, 0]
+        self.qadr = model.jnt_qposadr[jnt].copy()
+        self.dadr = model.jnt_dofadr[jnt].copy()
+        self.gear = model.actuator_gear[ids, 0].copy()
+
+    def angle(self, data) -> np.ndarray:
+        return data.qpos[self.qadr] * self.gear
+
+    def rate(self, data) -> np.ndarray:
+        return data.qvel[self.dadr] * self.gear
+
+
+class CurveFollower:
+    """The adaptive curve-following joint drive, for n joints.
+
+    Args:
+        drive: an actuator drive with ``apply(data, volts)`` (e.g. :class:`mjarm.actuators.DCMotorDrive`).
+        encoders: :class:`JointEncoders` (motor angle and rate).
+        km0: initial model gains Km [rad/(V·s²)], shape (n,).
+        command: target motor angles R [rad], shape (n,), or a callable ``command(t) -> (n,)``.
+        vsat: amplifier saturation [V]; k1: curve constant K1; k2: amplifier gain K2;
+        k: model velocity feedback gain K; t_sample: sampling interval T [s];
+        velocity: "measured" or "estimator".
+    """
+
+    def __init__(self, drive, encoders: JointEncoders, *, km0, command, vsat=150.0, k1=0.6, k2=1.0e4,
+                 k=1.0, t_sample=2.5e-4, velocity="measured"):
+        self.drive, self.enc = drive, encoders
+        self.km0 = np.array(km0, float)
+        n = self.km0.shape[0]
+        for name, val in (("vsat", vsat), ("k1", k1), ("k2", k2), ("k", k), ("t_sample", t_sample)):
+            check_finite_number(name, val, lo=0.0, lo_open=True)
+        for i, km in enumerate(self.km0):
+            check_finite_number(f"km0[{i}]", km, lo=0.0, lo_open=True)
+        if velocity not in ("measured", "estimator"):
+            raise ParameterError("velocity", velocity, "'measured' or 'estimator'")
+        self.vsat, self.k1, self.k2, self.k, self.T = float(vsat), float(k1), float(k2), float(k), float(t_sample)
+        self.velocity = velocity
+        self.a_k1 = np.sqrt(2.0 * self.km0 * self.vsat) * self.k1       # A·K1, eq. 3.12
+        self._command = command if callable(command) else (lambda t, r=np.array(command, float): r)
+        self.n = n
+        # state (preallocated; updated in place on the hot path)
+        self.c = np.zeros(n); self.cdot = np.zeros(n); self.km = self.km0.copy()
+        self.xdot = np.zeros(n); self.v = np.zeros(n); self.rth = np.zeros(n)
+        self.switched = np.zeros(n, bool)
+        self._cr0 = np.zeros(n); self._crprev = np.zeros(n); self._crprev2 = np.zeros(n)
+        self._vest = np.zeros(n)
+        self._e = np.zeros(n); self._tmp = np.zeros(n)
+        self._nsamp = 0; self._t_next = 0.0; self._t_move = 0.0
+
+    # -- lifecycle -------------------------------------------------------------------------
+    def reset(self, model, data) -> None:
+        cr = self.enc.angle(data)
+        self.c[:] = cr; self.cdot[:] = self.enc.rate(data)
+        self.rth[:] = self._command(data.time)
+        self._start_move(data.time, cr)
+
+    def _start_move(self, t, cr):
+        self.km[:] = self.km0
+        self.switched[:] = False
+        self._cr0[:] = cr
+        self._nsamp = 0
+        self._t_next = t
+        self._t_move = t
+
+    # -- one physics step ---------------------------------------------------------------------
+    def __call__(self, model, data) -> None:
+        t = data.time
+        h = model.opt.timestep
+        rth = self._command(t)
+        if not np.array_equal(rth, self.rth):
+            self.rth[:] = rth
+            self._start_move(t, self.enc.angle(data))
+        if t >= self._t_next - 1e-9 * self.T:
+            self._sample(data)
+            self._t_next += self.T
+        # Ẋ = sign(E)·A·K1·sqrt|E|   (eq. 3.14)
+        e = np.subtract(self.rth, self.c, out=self._e)
+        np.sqrt(np.abs(e, out=self._tmp), out=self._tmp)
+        np.multiply(np.sign(e), self._tmp, out=self.xdot)
+        self.xdot *= self.a_k1
+        # V = LIMIT(-Vsat, Vsat, K2·(Ẋ − K·Ċ))
+        np.multiply(self.cdot, -self.k, out=self.v)
+        self.v += self.xdot
+        self.v *= self.k2
+        np.clip(self.v, -self.vsat, self.vsat, out=self.v)
+        # model C̈ = Km·V, exact over the step for V held
+        np.multiply(self.km, self.v, out=self._tmp)
+        self.c += self.cdot * h + (0.5 * h * h) * self._tmp
+        self.cdot += h * self._tmp
+        self.drive.apply(data, self.v)
+
+    def _sample(self, data) -> None:
+        cr = self.enc.angle(data)
+        n = self._nsamp
+        if self.velocity == "measured":
+            crdot = self.enc.rate(data)
+        else:
+            if n == 0:
+                crdot = np.zeros(self.n)
+            elif n == 1:
+                crdot = 2.0 * (cr - self._crprev) / self.T - self._vest                  # eq. 4.10
+            else:
+                prev = (cr - self._crprev2) / (2.0 * self.T)                              # eq. 4.11
+                crdot = 2.0 * (cr - self._crprev) / self.T - prev
+        if n > 0:
+            same_sign = np.sign(self.cdot) == np.sign(self.xdot)
+            switching = (np.abs(self.cdot) > np.abs(self.xdot)) & same_sign
+            newly = switching & ~self.switched
+            self.switched |= switching
+            upd = ~self.switched
+            if upd.any():
+                tn = n * self.T
+                km_est = 2.0 * np.abs(cr - self._cr0) / (self.vsat * tn * tn)             # eq. 4.9
+                self.km[upd] = km_est[upd]
+            if self.velocity == "estimator":
+                crdot = np.where(newly, self.cdot, crdot)     # switching-time correction (ch. IV.C)
+            self.c[:] = cr
+            self.cdot[:] = crdot
+        if self.velocity == "estimator":
+            self._vest[:] = crdot
+            self._crprev2[:] = self._crprev
+            self._crprev[:] = cr
+        self._nsamp = n + 1

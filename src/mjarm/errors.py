@@ -1,0 +1,50 @@
+"""Errors mjarm raises on bad input and on simulations that go wrong.
+
+Every error names what was wrong; the CLI turns :class:`ParameterError` into a one-line message and
+exit code 2.
+"""
+from __future__ import annotations
+
+import math
+
+
+class MjarmError(Exception):
+    """Base class of mjarm's own errors."""
+
+
+class ParameterError(MjarmError, ValueError):
+    """A parameter (or option) has a value outside its allowed range, or an unknown name.
+
+    The message always names the parameter, the value given and what is allowed.
+    """
+
+    def __init__(self, name: str, value, allowed: str):
+        self.name, self.value, self.allowed = name, value, allowed
+        super().__init__(f"invalid parameter {name}={value!r}: allowed {allowed}")
+
+
+class NonFiniteStateError(MjarmError, FloatingPointError):
+    """The simulation state became non-finite (NaN or inf)."""
+
+    def __init__(self, system: str, time_s: float, where: str):
+        self.system, self.time_s, self.where = system, time_s, where
+        super().__init__(f"{system}: state became non-finite at t = {time_s:.6g} s in {where}")
+
+
+def check_finite_number(name: str, value, *, lo: float | None = None, hi: float | None = None,
+                        lo_open: bool = False) -> float:
+    """Return ``float(value)`` or raise :class:`ParameterError` naming ``name`` and the range."""
+    lo_s = "-inf" if lo is None else repr(lo)
+    hi_s = "inf" if hi is None else repr(hi)
+    allowed = f"a finite number in {'(' if lo_open else '['}{lo_s}, {hi_s}]"
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, allowed) from None
+    if not math.isfinite(x):
+        raise ParameterError(name, value, allowed)
+    if lo is not None and (x < lo or (lo_open and x == lo)):
+        raise ParameterError(name, value, allowed)
+    if hi is not None and x > hi:
+        raise ParameterError(name, value, allowed)
+    return x

@@ -1,0 +1,139 @@
+"""Parameters with provenance.
+
+Every number mjarm takes from a source is a :class:`Param`: its value *as printed* (source units), the
+factor to SI, where it was printed (seed, section / equation / table / appendix) and a note where the
+source is ambiguous.  A :class:`ParamSet` is an immutable, named collection of them ("as-run": the
+values of the program listing the published figures came from; "published": the values the text
+states).  Variations (``--set NAME=VALUE``, ±10 % robustness cases) go through
+:meth:`ParamSet.replace` / :meth:`ParamSet.scaled`, which validate the new value against the
+parameter's allowed range and return a new set; models are then rebuilt from the set via ``MjSpec``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterator, Mapping
+
+from .errors import ParameterError, check_finite_number
+
+
+@dataclasses.dataclass(frozen=True)
+class Param:
+    """One source number.
+
+    Attributes:
+        name: identifier used in code, CLI ``--set`` and JSON (e.g. ``"Kt"``).
+        value: the value in the source's units (``unit``).
+        unit: the unit as the source prints it (e.g. ``"oz-in/amp"``).
+        to_si: factor such that ``value * to_si`` is the SI value.
+        si_unit: the SI unit of ``si``.
+        source: where the value is printed: seed id and section / equation / table / appendix.
+        note: ambiguity, OCR damage, or the reason a value was chosen.
+        lo, hi: the allowed range (closed; ``lo_open`` makes the lower bound open).
+    """
+
+    name: str
+    value: float
+    unit: str
+    to_si: float
+    si_unit: str
+    source: str
+    note: str = ""
+    lo: float | None = 0.0
+    hi: float | None = None
+    lo_open: bool = False
+
+    @property
+    def si(self) -> float:
+        """The value in SI units."""
+        return self.value * self.to_si
+
+    def with_value(self, value) -> "Param":
+        """A copy with a new (validated) value in source units."""
+        v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open)
+        return dataclasses.replace(self, value=v)
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "unit": self.unit, "si": self.si, "si_unit": self.si_unit,
+                "source": self.source, "note": self.note}
+
+
+def P(name, value, unit, to_si, si_unit, source, note="", *, lo=0.0, hi=None, lo_open=False) -> Param:
+    """Shorthand constructor for :class:`Param` (keeps parameter tables readable)."""
+    return Param(name, float(value), unit, float(to_si), si_unit, source, note, lo, hi, lo_open)
+
+
+class ParamSet(Mapping):
+    """An immutable, named set of :class:`Param` keyed by name."""
+
+    def __init__(self, name: str, params: Mapping[str, Param] | list[Param], *, description: str = ""):
+        items = params.values() if isinstance(params, Mapping) else params
+        self._p = {p.name: p for p in items}
+        self.name = name
+        self.description = description
+
+    # Mapping protocol
+    def __getitem__(self, key: str) -> Param:
+        try:
+            return self._p[key]
+        except KeyError:
+            raise ParameterError(key, "(unknown name)", "one of " + ", ".join(sorted(self._p))) from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._p)
+
+    def __len__(self) -> int:
+        return len(self._p)
+
+    def __repr__(self) -> str:
+        return f"ParamSet({self.name!r}, {len(self)} params)"
+
+    def v(self, key: str) -> float:
+        """Value in source units."""
+        return self[key].value
+
+    def si(self, key: str) -> float:
+        """Value in SI units."""
+        return self[key].si
+
+    def replace(self, *, label: str | None = None, **values) -> "ParamSet":
+        """A new set with some values replaced (source units); unknown names raise ParameterError."""
+        new = dict(self._p)
+        for k, val in values.items():
+            new[k] = self[k].with_value(val)
+        return ParamSet(label or self.name, new, description=self.description)
+
+    def scaled(self, *, label: str | None = None, **factors) -> "ParamSet":
+        """A new set with values multiplied by factors (e.g. ``Kt=1.1``)."""
+        return self.replace(label=label, **{k: self.v(k) * f for k, f in factors.items()})
+
+    def values(self):  # type: ignore[override]
+        return self._p.values()
+
+    def as_dict(self) -> dict:
+        """Source-unit values keyed by name (for JSON output)."""
+        return {k: p.value for k, p in self._p.items()}
+
+    def provenance(self) -> dict:
+        return {k: p.as_dict() for k, p in self._p.items()}
+
+    def differences(self, other: "ParamSet") -> dict:
+        """Names whose values differ from ``other``: ``{name: (self_value, other_value)}``."""
+        out = {}
+        for k, p in self._p.items():
+            q = other._p.get(k)
+            if q is None or not math.isclose(p.value, q.value, rel_tol=0, abs_tol=0):
+                out[k] = (p.value, None if q is None else q.value)
+        return out
+
+
+def parse_assignments(items: list[str] | None) -> dict[str, float]:
+    """Parse ``["NAME=VALUE", ...]`` (CLI ``--set``) into a dict; malformed items raise ParameterError."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ParameterError("--set", item, "NAME=VALUE")
+        k, _, val = item.partition("=")
+        k = k.strip()
+        out[k] = check_finite_number(k, val.strip())
+    return out

@@ -1,0 +1,79 @@
+"""Registration of systems and experiments.
+
+A system module in :mod:`mjarm.systems` registers itself with :func:`register_system` (its CLI
+``run`` options and handler) and its experiments with the :func:`experiment` decorator.  The CLI and
+the report discover every module in :mod:`mjarm.systems` (:func:`load_all`), so adding a system is
+one new module (plus its MJCF folder) and nothing else.
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import pkgutil
+from collections.abc import Callable
+from pathlib import Path
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentContext:
+    """What an experiment gets: where to write figures, and whether to run the quick variant."""
+
+    out_dir: Path
+    quick: bool = False
+    plots: bool = True
+    video: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    id: str                 # globally unique, "<system>.<name>"
+    system: str
+    title: str
+    reproduces: str         # the source figure(s) / table(s)
+    source: str             # seed document
+    func: Callable          # func(ctx: ExperimentContext) -> ExperimentResult
+    quick: bool = False     # part of ``reproduce --quick``
+    cost_s: float = 1.0     # rough run time on the 2-core machine (for scheduling)
+
+
+@dataclasses.dataclass(frozen=True)
+class System:
+    name: str
+    title: str
+    source: str
+    add_run_arguments: Callable     # (argparse.ArgumentParser) -> None
+    run: Callable                   # (argparse.Namespace) -> dict (the JSON object of ``mjarm run``)
+    summarize: Callable | None = None       # (dict) -> str, the human summary
+    add_critical_load_arguments: Callable | None = None
+    critical_load: Callable | None = None   # (argparse.Namespace) -> dict
+
+
+EXPERIMENTS: dict[str, Experiment] = {}
+SYSTEMS: dict[str, System] = {}
+
+
+def register_system(system: System) -> System:
+    SYSTEMS[system.name] = system
+    return system
+
+
+def experiment(system: str, name: str, *, title: str, reproduces: str, source: str,
+               quick: bool = False, cost_s: float = 1.0):
+    """Decorator registering ``func(ctx) -> ExperimentResult`` as experiment ``system.name``."""
+
+    def deco(func):
+        eid = f"{system}.{name}"
+        if eid in EXPERIMENTS and EXPERIMENTS[eid].func is not func:
+            raise ValueError(f"experiment {eid} registered twice")
+        EXPERIMENTS[eid] = Experiment(eid, system, title, reproduces, source, func, quick, cost_s)
+        return func
+
+    return deco
+
+
+def load_all() -> None:
+    """Import every module of :mod:`mjarm.systems` (each registers itself)."""
+    from . import systems
+    for info in pkgutil.iter_modules(systems.__path__):
+        if not info.name.startswith("_"):
+            importlib.import_module(f"{systems.__name__}.{info.name}")

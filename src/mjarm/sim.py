@@ -1,0 +1,138 @@
+"""The one simulation loop every system and controller goes through.
+
+Timing (what runs when): :func:`simulate` calls ``controller(model, data)`` once per physics step,
+*before* ``mj_step``.  At that moment ``data.time``, ``qpos``, ``qvel`` and ``act`` (the dcmotor
+currents) hold the state at t_k; the controller writes ``data.ctrl``, which MuJoCo holds constant
+(zero-order hold) over [t_k, t_k + h].  Under the Euler and implicitfast integrators this is exactly
+what a ``mjcb_control`` callback would see (MuJoCo calls it once per step, inside ``mj_forward``, after
+the position and velocity stages; :func:`control_callback` installs one and the tests prove the two
+paths give bit-identical trajectories).  Under RK4, ``mjcb_control`` is called at each of the four
+stages, which matches DSL's evaluation of the DERIVATIVE section at every RK stage, but a stateful
+controller must then not advance its state inside the callback; the per-step hook is the path mjarm
+uses.
+
+Non-finite states stop the run with :class:`~mjarm.errors.NonFiniteStateError` saying when and in
+which state vector; MuJoCo's own bad-qacc auto-reset is detected through its warning counters and
+reported the same way (it would otherwise silently restart the simulation).
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+from collections.abc import Callable
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from .errors import NonFiniteStateError
+
+_WARN = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+         mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
+
+
+class Controller(Protocol):
+    """One signature for every controller: ``reset`` then one call per physics step."""
+
+    def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None: ...
+
+    def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None: ...
+
+
+@dataclasses.dataclass
+class Trace:
+    """Recorded signals of one run.
+
+    Attributes:
+        t: times [s], shape (k,).
+        signals: name -> array of shape (k, ...) in the units the recorder states.
+        units: name -> unit string.
+        meta: parameters and model the run came from.
+    """
+
+    t: np.ndarray
+    signals: dict
+    units: dict
+    meta: dict = dataclasses.field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+
+@dataclasses.dataclass(frozen=True)
+class Signal:
+    """A recorded quantity: ``fn(model, data) -> array`` (shape fixed), and its unit."""
+
+    fn: Callable
+    unit: str = ""
+
+
+def _check_state(system: str, model, data, warn0) -> None:
+    for name in ("qpos", "qvel", "act", "ctrl"):
+        arr = getattr(data, name)
+        if arr.size and not np.all(np.isfinite(arr)):
+            bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+            raise NonFiniteStateError(system, float(data.time), f"data.{name}[{bad}]")
+    for w, n0 in zip(_WARN, warn0):
+        if data.warning[w].number > n0:
+            raise NonFiniteStateError(system, float(data.time),
+                                      f"MuJoCo warning {mujoco.mjtWarning(w).name} (index {data.warning[w].lastinfo})")
+
+
+def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller | None, *,
+             duration: float, signals: dict[str, Signal], record_every: int = 1,
+             system: str = "", meta: dict | None = None,
+             events: Callable | None = None) -> Trace:
+    """Step ``model`` from the current ``data`` for ``duration`` seconds.
+
+    Args:
+        controller: called once per step before ``mj_step`` (None: ctrl left as is).
+        signals: what to record, every ``record_every`` steps (and at t = 0).
+        events: optional ``events(model, data)`` called after each step (payload pick-up, ...).
+    Returns:
+        :class:`Trace`.
+    """
+    h = model.opt.timestep
+    nsteps = int(round(duration / h))
+    nrec = nsteps // record_every + 1
+    first = {k: np.asarray(s.fn(model, data), float) for k, s in signals.items()}
+    rec = {k: np.empty((nrec,) + v.shape) for k, v in first.items()}
+    t = np.empty(nrec)
+    warn0 = [data.warning[w].number for w in _WARN]
+    step = mujoco.mj_step
+    if controller is not None:
+        controller.reset(model, data)
+    items = [(k, s.fn, rec[k]) for k, s in signals.items()]
+    irec = 0
+    for k in range(nsteps + 1):
+        if k % record_every == 0:
+            t[irec] = data.time
+            for _, fn, arr in items:
+                arr[irec] = fn(model, data)
+            irec += 1
+            _check_state(system, model, data, warn0)
+        if k == nsteps:
+            break
+        if controller is not None:
+            controller(model, data)
+        step(model, data)
+        if events is not None:
+            events(model, data)
+    _check_state(system, model, data, warn0)
+    return Trace(t=t[:irec], signals={k: v[:irec] for k, v in rec.items()},
+                 units={k: s.unit for k, s in signals.items()}, meta=dict(meta or {}))
+
+
+@contextlib.contextmanager
+def control_callback(controller: Callable):
+    """Install ``controller(model, data)`` as MuJoCo's process-global ``mjcb_control`` (restored on exit).
+
+    MuJoCo calls it from inside ``mj_forward``: once per step under Euler/implicitfast, four times
+    per step under RK4.  Not re-entrant across threads (the callback is process-global).
+    """
+    old = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(controller)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_control(old)

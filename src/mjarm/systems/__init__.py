@@ -1,0 +1,1 @@
+"""One module per system: parameters, model builder, experiments (see mjarm.registry)."""
