@@ -23,6 +23,18 @@ class ParameterError(MjarmError, ValueError):
         super().__init__(f"invalid parameter {name}={value!r}: allowed {allowed}")
 
 
+class UnknownParameterError(ParameterError, KeyError):
+    """A parameter name that the system does not have."""
+
+    def __init__(self, name: str, known):
+        self.name, self.value = name, None
+        self.allowed = "one of " + ", ".join(sorted(known))
+        Exception.__init__(self, f"unknown parameter {name!r}: allowed names are {', '.join(sorted(known))}")
+
+    def __str__(self):
+        return self.args[0]
+
+
 class NonFiniteStateError(MjarmError, FloatingPointError):
     """The simulation state became non-finite (NaN or inf)."""
 

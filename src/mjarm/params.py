@@ -14,7 +14,7 @@ import dataclasses
 import math
 from collections.abc import Iterator, Mapping
 
-from .errors import ParameterError, check_finite_number
+from .errors import ParameterError, UnknownParameterError, check_finite_number
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,7 +77,7 @@ class ParamSet(Mapping):
         try:
             return self._p[key]
         except KeyError:
-            raise ParameterError(key, "(unknown name)", "one of " + ", ".join(sorted(self._p))) from None
+            raise UnknownParameterError(key, self._p) from None
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._p)
@@ -135,5 +135,8 @@ def parse_assignments(items: list[str] | None) -> dict[str, float]:
             raise ParameterError("--set", item, "NAME=VALUE")
         k, _, val = item.partition("=")
         k = k.strip()
-        out[k] = check_finite_number(k, val.strip())
+        try:
+            out[k] = float(val.strip())      # range and finiteness are checked by Param.with_value
+        except ValueError:
+            raise ParameterError(k, val.strip(), "a number") from None
     return out

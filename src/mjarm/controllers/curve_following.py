@@ -61,10 +61,12 @@ class CurveFollower:
         vsat: amplifier saturation [V]; k1: curve constant K1; k2: amplifier gain K2;
         k: model velocity feedback gain K; t_sample: sampling interval T [s];
         velocity: "measured" or "estimator".
+        new_move_on_command_change: a change of R starts a new move (False: a disturbance pulse on
+            the command, as in App. D, leaves N, the switch flag and Km alone).
     """
 
     def __init__(self, drive, encoders: JointEncoders, *, km0, command, vsat=150.0, k1=0.6, k2=1.0e4,
-                 k=1.0, t_sample=2.5e-4, velocity="measured"):
+                 k=1.0, t_sample=2.5e-4, velocity="measured", new_move_on_command_change=True):
         self.drive, self.enc = drive, encoders
         self.km0 = np.array(km0, float)
         n = self.km0.shape[0]
@@ -76,6 +78,7 @@ class CurveFollower:
             raise ParameterError("velocity", velocity, "'measured' or 'estimator'")
         self.vsat, self.k1, self.k2, self.k, self.T = float(vsat), float(k1), float(k2), float(k), float(t_sample)
         self.velocity = velocity
+        self.new_move_on_command_change = bool(new_move_on_command_change)
         self.a_k1 = np.sqrt(2.0 * self.km0 * self.vsat) * self.k1       # A·K1, eq. 3.12
         self._command = command if callable(command) else (lambda t, r=np.array(command, float): r)
         self.n = n
@@ -110,7 +113,8 @@ class CurveFollower:
         rth = self._command(t)
         if not np.array_equal(rth, self.rth):
             self.rth[:] = rth
-            self._start_move(t, self.enc.angle(data))
+            if self.new_move_on_command_change:
+                self._start_move(t, self.enc.angle(data))
         if t >= self._t_next - 1e-9 * self.T:
             self._sample(data)
             self._t_next += self.T

@@ -1,0 +1,123 @@
+"""The ``mjarm`` command line.
+
+    mjarm run SYSTEM [options]            one run, a human summary or --json
+    mjarm critical-load SYSTEM [options]  the critical load by bisection (systems that define one)
+    mjarm reproduce [--quick] ...         every registered experiment -> report/
+    mjarm bench                           raw mj_step vs controlled step vs reference integrator
+    mjarm params SYSTEM [--params SET]    the parameter table with provenance
+
+Bad input (an unknown parameter, a value outside its range) prints one line naming the parameter, its
+value and the allowed range, and exits with status 2.  A simulation that turns non-finite exits with
+status 3, saying when and where.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .errors import MjarmError, NonFiniteStateError, ParameterError
+from .results import jsonable
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors: exit 2 with one line
+        self.print_usage(sys.stderr)
+        print(f"mjarm: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import registry
+    registry.load_all()
+    parser = _Parser(prog="mjarm", description="Classic robot-control studies re-run in MuJoCo.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run_p = sub.add_parser("run", help="simulate one case of a system")
+    run_sub = run_p.add_subparsers(dest="system", required=True, parser_class=_Parser)
+    crit_p = sub.add_parser("critical-load", help="critical load by bisection")
+    crit_sub = crit_p.add_subparsers(dest="system", required=True, parser_class=_Parser)
+    par_p = sub.add_parser("params", help="parameter table with provenance")
+    par_p.add_argument("system", choices=sorted(registry.SYSTEMS))
+    par_p.add_argument("--params", default=None, help="parameter set name")
+    par_p.add_argument("--json", action="store_true")
+    for name, system in sorted(registry.SYSTEMS.items()):
+        sp = run_sub.add_parser(name, help=system.title)
+        system.add_run_arguments(sp)
+        sp.set_defaults(_handler=system.run, _summary=system.summarize)
+        if system.critical_load is not None:
+            cp = crit_sub.add_parser(name, help=system.title)
+            (system.add_critical_load_arguments or system.add_run_arguments)(cp)
+            cp.set_defaults(_handler=system.critical_load, _summary=None)
+    rep = sub.add_parser("reproduce", help="run every registered experiment and write the report")
+    try:
+        from . import report
+        report.add_arguments(rep)
+        rep.set_defaults(_main=report.main)
+    except ImportError:  # pragma: no cover - report module not installed
+        rep.set_defaults(_main=None)
+    bench = sub.add_parser("bench", help="per-step cost: raw mj_step, controlled step, reference")
+    bench.add_argument("--steps", type=int, default=20000)
+    bench.add_argument("--json", action="store_true")
+    return parser
+
+
+def _print(out: dict, as_json: bool, summary) -> None:
+    if as_json or summary is None:
+        print(json.dumps(jsonable(out), indent=None if as_json else 2))
+    else:
+        print(summary(out))
+
+
+def main(argv=None) -> int:
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command in ("run", "critical-load"):
+            out = args._handler(args)
+            _print(out, getattr(args, "json", False), args._summary)
+            return 0
+        if args.command == "params":
+            return _params(args)
+        if args.command == "reproduce":
+            if args._main is None:
+                print("mjarm: error: the report module is not available", file=sys.stderr)
+                return 1
+            return int(args._main(args))
+        if args.command == "bench":
+            from .bench import main as bench_main
+            return int(bench_main(steps=args.steps, as_json=args.json))
+    except ParameterError as exc:
+        print(f"mjarm: error: {exc}", file=sys.stderr)
+        return 2
+    except NonFiniteStateError as exc:
+        print(f"mjarm: error: {exc}", file=sys.stderr)
+        return 3
+    except MjarmError as exc:
+        print(f"mjarm: error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _params(args) -> int:
+    import importlib
+    mod = importlib.import_module(f"mjarm.systems.{args.system}")
+    sets = getattr(mod, "PARAM_SETS", {})
+    if not sets:
+        raise ParameterError("system", args.system, "a system with PARAM_SETS")
+    names = [args.params] if args.params else list(sets)
+    for n in names:
+        if n not in sets:
+            raise ParameterError("--params", n, "one of " + ", ".join(sets))
+    if args.json:
+        print(json.dumps({n: sets[n].provenance() for n in names}, indent=2))
+        return 0
+    for n in names:
+        print(f"# {args.system}: parameter set '{n}' — {sets[n].description}")
+        for p in sets[n].values():
+            print(f"  {p.name:>20} = {p.value:<12g} {p.unit:<28} = {p.si:<12.6g} {p.si_unit:<12} {p.source}"
+                  + (f"  [{p.note}]" if p.note else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
