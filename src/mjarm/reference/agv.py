@@ -1,0 +1,414 @@
+"""Independent reference of the seed-004 AGV "Agilino" (numpy / scipy / python-control only).
+
+Nothing here imports MuJoCo or an mjarm physics module: these are the thesis' own equations, rebuilt
+from the physics where the OCR garbled them, so that the MuJoCo model can be checked against them.
+
+Equations (seed 004, ch. 7; numbering of the thesis)
+----------------------------------------------------
+Rigid body on the plane, logic centre O midway between the wheels, mass centre at r_m = (x_m, y_m)
+in the body frame, J the yaw inertia about the mass centre, b1 the half track, R the wheel radius
+(eqs 7.1-7.5, re-derived; the printed 7.1-7.3 agree with this)::
+
+    M (v' - x_m w^2 - y_m w')                        = (tau_L + tau_R) / R
+    (J + M (x_m^2 + y_m^2)) w' + x_m M w v - y_m M v' = b1 (tau_R - tau_L) / R
+
+with the differential-drive kinematics (eq 7.20 and its yaw counterpart)::
+
+    v = R (phi_R' + phi_L') / 2,      w = R (phi_R' - phi_L') / (2 b1)
+
+In wheel coordinates this is ``Mphi(x_m, y_m) phi'' + tau_n(phi') = tau`` (eqs 7.6-7.11, which the OCR
+destroyed); :func:`wheel_dynamics` returns both terms.  With x_m = y_m = 0 (eqs 7.12-7.14)::
+
+    Jb = R^2/4 (M + J / b1^2),   Jc = R^2/4 (M - J / b1^2)
+
+Motor at the motor shaft (eqs 7.15-7.19), the total inertia Jt = Jb/n^2 + J_GB + J_M::
+
+    Jt phi_m'' + beta_t phi_m' + tau_d / n = Km Ia,   E = Kw phi_m',   Va = Ra Ia + La Ia' + E
+    phi_m'/Va = (1/Kw) / (1 + tau_mec s + tau_mec tau_arm s^2),  tau_mec = Jt Ra/(Kw Km), tau_arm = La/Ra
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control as ct
+import numpy as np
+
+# --------------------------------------------------------------------------------------------------
+# Parameters that follow from printed ones (eqs 7.13-7.19)
+# --------------------------------------------------------------------------------------------------
+
+
+def half_track_from_Jb(Jb: float, M: float, J: float, R: float) -> float:
+    """b1 [m] solving eq 7.13, Jb = R^2/4 (M + J/b1^2)."""
+    x = 4.0 * Jb / R**2 - M
+    if x <= 0:
+        raise ValueError("Jb too small for eq 7.13 to have a real half-track")
+    return math.sqrt(J / x)
+
+
+def half_track_from_Jc(Jc: float, M: float, J: float, R: float) -> float:
+    """b1 [m] solving eq 7.14, Jc = R^2/4 (M - J/b1^2)."""
+    x = M - 4.0 * Jc / R**2
+    if x <= 0:
+        raise ValueError("Jc too large for eq 7.14 to have a real half-track")
+    return math.sqrt(J / x)
+
+
+def Jb_Jc(M: float, J: float, R: float, b1: float) -> tuple[float, float]:
+    """(Jb, Jc) [kg m^2] of eqs 7.13-7.14 (mass centre on the logic centre)."""
+    return R**2 / 4 * (M + J / b1**2), R**2 / 4 * (M - J / b1**2)
+
+
+def motor_electrical(Jt: float, Kw: float, Km: float, tau_mec: float, tau_arm: float) -> tuple[float, float]:
+    """(Ra [ohm], La [H]) from eq 7.19: tau_mec = Jt Ra / (Kw Km), tau_arm = La / Ra."""
+    Ra = tau_mec * Kw * Km / Jt
+    return Ra, tau_arm * Ra
+
+
+def friction_torque(phidot_m, *, viscous: float, coulomb: float, smooth: float = 0.0):
+    """Eq 6.9 at the motor shaft: tau_f = beta phi_m' + tau_c sign(phi_m') [N m].
+
+    The thesis prints only the positive-speed branch (``0.0029 phi_m' + 0.207``); the Coulomb part is
+    taken odd in speed.  ``smooth`` > 0 replaces sign() by tanh(phi'/smooth).
+    """
+    w = np.asarray(phidot_m, float)
+    sg = np.tanh(w / smooth) if smooth > 0 else np.sign(w)
+    return viscous * w + coulomb * sg
+
+
+# --------------------------------------------------------------------------------------------------
+# Planar rigid-body dynamics in wheel coordinates (eqs 7.1-7.11 rebuilt)
+# --------------------------------------------------------------------------------------------------
+
+
+def wheel_dynamics(phidot, *, M: float, J: float, R: float, b1: float, xm: float = 0.0, ym: float = 0.0):
+    """Mass matrix and velocity-product torques of the chassis in wheel coordinates.
+
+    Args:
+        phidot: wheel speeds (phi_L', phi_R') [rad/s], shape (2,).
+    Returns:
+        (Mphi, tau_n): Mphi shape (2, 2) [kg m^2] and tau_n shape (2,) [N m] such that
+        ``Mphi @ phi'' + tau_n = (tau_L, tau_R)`` (wheel-side torques that reach the ground).
+    """
+    pl, pr = phidot
+    v = R * (pr + pl) / 2
+    w = R * (pr - pl) / (2 * b1)
+    Jo = J + M * (xm**2 + ym**2)
+    # generalized accelerations -> (v', w'):  v' = R/2 (pL''+pR''),  w' = R/(2 b1) (pR''-pL'')
+    dv = np.array([R / 2, R / 2])
+    dw = np.array([-R / (2 * b1), R / (2 * b1)])
+    # A: (tau_L+tau_R)/R = M v' - M ym w' - M xm w^2 ;  B: b1 (tau_R-tau_L)/R = Jo w' - ym M v' + xm M w v
+    A_acc = M * dv - M * ym * dw
+    A_b = -M * xm * w**2
+    B_acc = Jo * dw - ym * M * dv
+    B_b = xm * M * w * v
+    # tau_L = R/2 (A - B/b1), tau_R = R/2 (A + B/b1)
+    Mphi = np.vstack([R / 2 * (A_acc - B_acc / b1), R / 2 * (A_acc + B_acc / b1)])
+    tau_n = np.array([R / 2 * (A_b - B_b / b1), R / 2 * (A_b + B_b / b1)])
+    return Mphi, tau_n
+
+
+def body_velocity(phidot_L, phidot_R, *, R: float, b1: float):
+    """Differential-drive kinematics: (v [m/s], w [rad/s]) from wheel speeds [rad/s] (eq 7.20)."""
+    return R * (np.asarray(phidot_R) + phidot_L) / 2, R * (np.asarray(phidot_R) - phidot_L) / (2 * b1)
+
+
+def wheel_speeds(v, w, *, R: float, b1: float):
+    """Inverse kinematics: (phi_L', phi_R') [rad/s] from (v, w)."""
+    v, w = np.asarray(v, float), np.asarray(w, float)
+    return (v - b1 * w) / R, (v + b1 * w) / R
+
+
+# --------------------------------------------------------------------------------------------------
+# Transfer functions and compensators (eqs 7.18, 7.29, 7.30)
+# --------------------------------------------------------------------------------------------------
+S = ct.tf("s")
+
+
+def plant(Kw: float, tau_mec: float, tau_arm: float, *, form: str = "printed") -> ct.TransferFunction:
+    """Motor speed / armature voltage, eq 7.18.
+
+    form:
+        ``"printed"``: (1/Kw) / (1 + tau_mec s + tau_mec tau_arm s^2) (exact for the R-L motor);
+        ``"factored"``: (1/Kw) / ((1 + tau_mec s)(1 + tau_arm s)) (the usual tau_arm << tau_mec
+        approximation; it adds tau_arm s to the denominator's linear term).
+    """
+    if form == "printed":
+        return (1 / Kw) / (1 + tau_mec * S + tau_mec * tau_arm * S**2)
+    if form == "factored":
+        return (1 / Kw) / ((1 + tau_mec * S) * (1 + tau_arm * S))
+    raise ValueError(f"unknown plant form {form!r}")
+
+
+#: Eq 7.30 lag-network numbers as printed: (1 + a s)/(1 + b s) with (a, b) = (0.004, 0.001), (0.0004, 0.0001).
+NETWORK_NUMBERS = ((0.004, 0.001), (0.0004, 0.0001))
+
+
+def controller(which: int | str, *, Kcw: float = 23.75, reading: str = "corner") -> ct.TransferFunction:
+    """Velocity controller Gcw1 (eq 7.29) or Gcw2 (eq 7.30).
+
+    reading (controller 2 only):
+        ``"printed"``: (1 + 0.004 s)/(1 + 0.001 s) (1 + 0.0004 s)/(1 + 0.0001 s): the numbers read as time
+        constants, which makes two *lead* networks (zero below pole);
+        ``"inverted"``: zero and pole time constants swapped (lag networks, but at 250-10000 rad/s);
+        ``"corner"``: the numbers read as corner frequencies [rad/s], (1 + s/0.004)/(1 + s/0.001) ...,
+        i.e. two lag networks of ratio 4 (high-frequency gain 1/16): the reading that reproduces
+        Table 7.3 (errata E004-03).
+    """
+    c1 = Kcw / S
+    if int(which) == 1:
+        return c1
+    if int(which) != 2:
+        raise ValueError(f"unknown controller {which!r}")
+    out = c1
+    for a, b in NETWORK_NUMBERS:
+        if reading == "printed":
+            out = out * (1 + a * S) / (1 + b * S)
+        elif reading == "inverted":
+            out = out * (1 + b * S) / (1 + a * S)
+        elif reading == "corner":
+            out = out * (1 + S / a) / (1 + S / b)
+        else:
+            raise ValueError(f"unknown network reading {reading!r}")
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+# Metrics
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopMetrics:
+    """Frequency-domain figures of a loop L (Tables 7.2-7.3): dB, deg, rad/s."""
+
+    gm_db: float
+    pm_deg: float
+    wc: float
+    w180: float
+    sp_db: float
+    tp_db: float
+    stable: bool
+
+
+def loop_metrics(L, *, wmin: float = 1e-4, wmax: float | None = None, n: int = 40000) -> LoopMetrics:
+    """GM, PM, crossover, and the peaks of S = 1/(1+L) and T = L/(1+L) on a log grid.
+
+    For a discrete-time L the grid stops at the Nyquist frequency.
+    """
+    gm, pm, w180, wc = ct.margin(L)
+    if wmax is None:
+        wmax = math.pi / L.dt if L.isdtime(strict=True) else 1e5
+    w = np.logspace(math.log10(wmin), math.log10(wmax), n)
+    Lw = np.squeeze(L(np.exp(1j * w * L.dt)) if L.isdtime(strict=True) else L(1j * w))
+    Sm, Tm = np.abs(1 / (1 + Lw)), np.abs(Lw / (1 + Lw))
+    T = ct.feedback(L, 1)
+    poles = T.poles()
+    stable = bool(np.all(np.abs(poles) < 1)) if L.isdtime(strict=True) else bool(np.all(poles.real < 0))
+    db = lambda x: 20 * math.log10(x) if (x is not None and np.isfinite(x) and x > 0) else float("inf")
+    return LoopMetrics(db(gm), float(pm), float(wc), float(w180), db(Sm.max()), db(Tm.max()), stable)
+
+
+@dataclasses.dataclass(frozen=True)
+class StepMetrics:
+    """Step-response figures; every rise/settling definition computed, the table's ones named."""
+
+    overshoot_pct: float
+    tr_0_100: float     # first time y reaches the final value (the definition that reproduces Tables 7.2-7.3)
+    tr_10_90: float
+    tr_5_95: float
+    ts_2pct: float      # last exit from the +-2 % band
+    ts_5pct: float
+
+
+def step_metrics(t, y, yfinal: float = 1.0) -> StepMetrics:
+    """Metrics of a step response y(t) (shape (k,)); first crossings linearly interpolated."""
+    t, y = np.asarray(t, float), np.asarray(y, float) / yfinal
+
+    def first(level):
+        i = np.flatnonzero(y >= level)
+        if not len(i):
+            return float("nan")
+        i = i[0]
+        if i == 0:
+            return float(t[0])
+        return float(t[i - 1] + (level - y[i - 1]) * (t[i] - t[i - 1]) / (y[i] - y[i - 1]))
+
+    def settle(band):
+        out = np.flatnonzero(np.abs(y - 1) > band)
+        if not len(out):
+            return float(t[0])
+        i = out[-1]
+        return float(t[min(i + 1, len(t) - 1)])
+
+    return StepMetrics(float(max(y.max() - 1, 0) * 100), first(1.0), first(0.9) - first(0.1),
+                       first(0.95) - first(0.05), settle(0.02), settle(0.05))
+
+
+def closed_loop_step(L, t_end: float = 3.0, n: int = 300001):
+    """(t, y) of the unit step of T = L/(1+L) (continuous: on a fine grid; discrete: at the samples)."""
+    T = ct.feedback(L, 1)
+    if T.isdtime(strict=True):
+        t = np.arange(0, t_end + T.dt / 2, T.dt)
+    else:
+        t = np.linspace(0, t_end, n)
+    r = ct.step_response(T, t)
+    return np.asarray(r.time), np.squeeze(np.asarray(r.outputs))
+
+
+# --------------------------------------------------------------------------------------------------
+# Requirements (eqs 7.22-7.28)
+# --------------------------------------------------------------------------------------------------
+
+
+def requirements(*, overshoot: float = 0.01, tr: float = 0.2, ts: float = 0.5, alpha: float = 0.02,
+                 R0: float = 250.0, ebar: float = 1.0, Kw: float = 0.095) -> dict:
+    """The requirement translations of eqs 7.22 and 7.25-7.28, as printed (second-order prototype).
+
+    ``Tp_formula`` is 1/(2 zeta sqrt(1-zeta^2)) as printed; it is the resonance peak only for
+    zeta < 1/sqrt(2): for larger zeta the prototype has no peak and Tp = 1 (``Tp_true``).
+    """
+    ls = abs(math.log(overshoot))
+    z = ls / math.sqrt(math.pi**2 + ls**2)
+    wnr = (math.pi - math.acos(z)) / (tr * math.sqrt(1 - z**2))
+    wns = -math.log(alpha) / (ts * z)
+    wn = max(wnr, wns)
+    Tp = 1 / (2 * z * math.sqrt(1 - z**2))
+    r8 = math.sqrt(1 + 8 * z**2)
+    Sp = 2 * z * math.sqrt(2 + 4 * z**2 + 2 * r8) / (r8 + 4 * z**2 - 1)
+    wc = wn * math.sqrt(math.sqrt(1 + 4 * z**4) - 2 * z**2)
+    GMS, PMS = Sp / (Sp - 1), 2 * math.degrees(math.asin(1 / (2 * Sp)))
+    GMT, PMT = 1 + 1 / Tp, 2 * math.degrees(math.asin(1 / (2 * Tp)))
+    return {"Kcw_min": R0 * Kw / ebar, "zeta": z, "wnr": wnr, "wns": wns, "wn": wn,
+            "Tp_formula": Tp, "Tp_true": Tp if z < 1 / math.sqrt(2) else 1.0, "Sp": Sp, "wc": wc,
+            "GMS": GMS, "PMS": PMS, "GMT": GMT, "PMT": PMT, "GM": max(GMS, GMT), "PM": max(PMS, PMT),
+            "ws": 2 * math.pi / 0.05}
+
+
+def sp_of_prototype(z: float) -> float:
+    """Exact peak of |S| for T = wn^2/(s^2 + 2 z wn s + wn^2) (numerical check of eq 7.26)."""
+    w = np.logspace(-3, 3, 200001)
+    s = 1j * w
+    Sv = (s**2 + 2 * z * s) / (s**2 + 2 * z * s + 1)
+    return float(np.abs(Sv).max())
+
+
+# --------------------------------------------------------------------------------------------------
+# Sampled loop (Ts = 50 ms)
+# --------------------------------------------------------------------------------------------------
+DISCRETIZATIONS = ("zoh", "tustin", "backward_diff", "euler", "matched")
+
+
+def discretize(C, Ts: float, method: str):
+    """Controller C(s) -> C(z) with python-control's sample_system (``matched``: pole-zero matching)."""
+    if method not in DISCRETIZATIONS:
+        raise ValueError(f"unknown discretization {method!r}")
+    return ct.sample_system(C, Ts, method=method)
+
+
+def sampled_loop(P, C, Ts: float, *, method: str = "tustin", delay: int = 0):
+    """Discrete loop C(z) z^-delay P_zoh(z): plant sampled exactly behind a zero-order hold."""
+    Pz = ct.sample_system(P, Ts, method="zoh")
+    Cz = discretize(C, Ts, method)
+    L = Cz * Pz
+    if delay:
+        L = L * ct.tf([1], [1] + [0] * delay, Ts)
+    return L
+
+
+def ss_arrays(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C, D) as float arrays of a SISO system (for the per-step controller)."""
+    ssys = ct.ss(sys)
+    return (np.asarray(ssys.A, float), np.asarray(ssys.B, float).reshape(-1, 1),
+            np.asarray(ssys.C, float).reshape(1, -1), np.asarray(ssys.D, float).reshape(1, 1))
+
+
+# --------------------------------------------------------------------------------------------------
+# Reference trajectories (seed 004 §7.4 straight start, §6 lap)
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Lap:
+    """The lap used in place of the missing Fig 6.1: two straights joined by two half circles.
+
+    The robot starts from rest, accelerates at ``acc`` to ``v``; on entering each half circle the yaw
+    rate ramps linearly from 0 to v/radius over ``t_ramp`` (and back at the exit) so that the wheel
+    speed references are continuous.  Each turn changes the heading by exactly pi.
+    """
+
+    v: float = 0.3
+    acc: float = 1.0
+    straight: float = 1.5
+    radius: float = 0.6
+    t_ramp: float = 0.5
+
+    def segments(self):
+        """[(duration, v_start, v_end, w_start, w_end)] piecewise-linear (v, w) profile."""
+        wt = self.v / self.radius
+        t_acc = self.v / self.acc
+        t_str = self.straight / self.v
+        # half circle: ramps contribute wt*t_ramp/2 each; the plateau makes up the rest of pi
+        t_hold = (math.pi - wt * self.t_ramp) / wt
+        if t_hold < 0:
+            raise ValueError("t_ramp too long for the turn")
+        d_acc = self.v * t_acc / 2
+        turn = [(self.t_ramp, self.v, self.v, 0.0, wt), (t_hold, self.v, self.v, wt, wt),
+                (self.t_ramp, self.v, self.v, wt, 0.0)]
+        return ([(t_acc, 0.0, self.v, 0.0, 0.0), (max(t_str - d_acc / self.v, 0.0), self.v, self.v, 0, 0)]
+                + turn + [(t_str, self.v, self.v, 0, 0)] + turn + [(d_acc / self.v, self.v, self.v, 0, 0)])
+
+    @property
+    def duration(self) -> float:
+        return sum(s[0] for s in self.segments())
+
+    def __call__(self, t):
+        """(v, w, v', w') at time(s) t."""
+        t = np.atleast_1d(np.asarray(t, float))
+        v = np.full_like(t, self.v)
+        w = np.zeros_like(t)
+        dv = np.zeros_like(t)
+        dw = np.zeros_like(t)
+        t0 = 0.0
+        for dur, v0, v1, w0, w1 in self.segments():
+            m = (t >= t0) & (t < t0 + dur)
+            if dur > 0:
+                f = (t[m] - t0) / dur
+                v[m] = v0 + (v1 - v0) * f
+                w[m] = w0 + (w1 - w0) * f
+                dv[m] = (v1 - v0) / dur
+                dw[m] = (w1 - w0) / dur
+            t0 += dur
+        return v, w, dv, dw
+
+
+@dataclasses.dataclass(frozen=True)
+class StraightStart:
+    """§7.4: from rest at constant acceleration ``acc`` [m/s^2] up to ``v`` [m/s], then constant."""
+
+    v: float = 0.5
+    acc: float = 1.0
+    duration: float = 1.5
+
+    def __call__(self, t):
+        t = np.atleast_1d(np.asarray(t, float))
+        ta = self.v / self.acc
+        v = np.where(t < ta, self.acc * t, self.v)
+        dv = np.where(t < ta, self.acc, 0.0)
+        z = np.zeros_like(t)
+        return v, z, dv, z
+
+
+def integrate_pose(t, v, w):
+    """Planar pose (x, y, theta) from body velocities by the trapezoid rule, shapes (k,)."""
+    from scipy.integrate import cumulative_trapezoid
+    th = cumulative_trapezoid(w, t, initial=0.0)
+    x = cumulative_trapezoid(v * np.cos(th), t, initial=0.0)
+    y = cumulative_trapezoid(v * np.sin(th), t, initial=0.0)
+    return x, y, th
+
+
+def motor_plant(*, Jt: float, Ra: float, La: float, Kw: float, Km: float, beta: float = 0.0):
+    """Exact R-L motor + inertia speed/voltage TF: Km / ((Jt s + beta)(La s + Ra) + Km Kw) (eq 7.17)."""
+    return Km / ((Jt * S + beta) * (La * S + Ra) + Km * Kw)
