@@ -1,0 +1,156 @@
+"""Lagrangian dynamics of the seed-001 arm, derived here with sympy (no MuJoCo).
+
+    M(q) q̈ + C(q, q̇) q̇ + G(q) = τ,      q = (θ, α, β)                     (seed 001, eq. 56)
+
+Derivation (independent of the source's frame algebra, eqs. 27-50): the DH chain of Table 1 gives
+the rotation R_i and the centre-of-mass position p_i of each link in F0 as sympy expressions;
+v_i = ∂p_i/∂q · q̇, ω_i from the skew part of R_i^T Ṙ_i (body frame), and
+
+    T = Σ_i ½ m_i v_iᵀv_i + ½ ω_iᵀ I_i ω_i,   V = Σ_i m_i g0 z_i,
+    M = ∂²T/∂q̇²,  C_ij = Σ_k ½ (∂M_ij/∂q_k + ∂M_ik/∂q_j − ∂M_jk/∂q_i) q̇_k  (Christoffel),  G = ∂V/∂q.
+
+Links (the source's class, section 6): link 1 is on the z0 axis (only its moment ``Iyy1`` about z0
+enters); link 2 has its centre of mass at distance ``b`` along x2; link 3 (with the payload lumped
+into it, section 8.3) at distance ``g3`` along x3 — the source calls this distance ``g`` and also
+uses 9.81 for gravity; here gravity is ``g0``.  Inertias are principal, about the centre of mass, in
+the link frame (x along the link; z the joint axis).
+
+Parameter names (all SI): d1, a2, m2, b, Iyy1, Ixx2, Iyy2, Izz2, m3, g3, Ixx3, Iyy3, Izz3, g0.
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import sympy as sp
+
+PARAMS = ("d1", "a2", "m2", "b", "Iyy1", "Ixx2", "Iyy2", "Izz2", "m3", "g3", "Ixx3", "Iyy3", "Izz3", "g0")
+#: the parameters the adaptive controller estimates (section 8.3, eq. 80), in this order
+ADAPTIVE = ("m3", "Ixx3", "Iyy3", "Izz3")
+
+
+def _rz(a):
+    return sp.Matrix([[sp.cos(a), -sp.sin(a), 0], [sp.sin(a), sp.cos(a), 0], [0, 0, 1]])
+
+
+def _rx(a):
+    return sp.Matrix([[1, 0, 0], [0, sp.cos(a), -sp.sin(a)], [0, sp.sin(a), sp.cos(a)]])
+
+
+@functools.lru_cache(maxsize=None)
+def symbolic():
+    """Symbols and sympy expressions: dict with q, qd, p (dict name->symbol), T, V, M, C, G."""
+    th, al, be = q = sp.symbols("theta alpha beta", real=True)
+    qd = sp.symbols("thetad alphad betad", real=True)
+    p = {n: sp.Symbol(n, real=True) for n in PARAMS}
+    d1, a2 = p["d1"], p["a2"]
+    R1 = _rz(th) * _rx(sp.pi / 2)
+    o1 = sp.Matrix([0, 0, d1])
+    R2 = R1 * _rz(al)
+    R3 = R2 * _rz(be)
+    o2 = o1 + R2 * sp.Matrix([a2, 0, 0])
+    c2 = o1 + R2 * sp.Matrix([p["b"], 0, 0])
+    c3 = o2 + R3 * sp.Matrix([p["g3"], 0, 0])
+    qv, qdv = sp.Matrix(q), sp.Matrix(qd)
+
+    def omega_body(R):
+        Rdot = sum((R.diff(qi) * qdi for qi, qdi in zip(q, qd)), sp.zeros(3, 3))
+        W = (R.T * Rdot).applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
+        return sp.Matrix([W[2, 1], W[0, 2], W[1, 0]])
+
+    w1 = omega_body(_rz(th))            # link 1: body frame = F0 turned by θ (its z is z0 = y1)
+    w2, w3 = omega_body(R2), omega_body(R3)
+    v2 = c2.jacobian(qv) * qdv
+    v3 = c3.jacobian(qv) * qdv
+    I2 = sp.diag(p["Ixx2"], p["Iyy2"], p["Izz2"])
+    I3 = sp.diag(p["Ixx3"], p["Iyy3"], p["Izz3"])
+    T = (sp.Rational(1, 2) * p["Iyy1"] * w1[2] ** 2
+         + sp.Rational(1, 2) * p["m2"] * (v2.T * v2)[0] + sp.Rational(1, 2) * (w2.T * I2 * w2)[0]
+         + sp.Rational(1, 2) * p["m3"] * (v3.T * v3)[0] + sp.Rational(1, 2) * (w3.T * I3 * w3)[0])
+    V = p["g0"] * (p["m2"] * c2[2] + p["m3"] * c3[2])     # link 1's height is constant
+    M = sp.hessian(T, qd).applyfunc(sp.expand)
+    G = sp.Matrix([sp.diff(V, qi) for qi in q])
+    C = sp.zeros(3, 3)
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = sum(sp.Rational(1, 2) * (M[i, j].diff(q[k]) + M[i, k].diff(q[j]) - M[j, k].diff(q[i])) * qd[k]
+                          for k in range(3))
+    return {"q": q, "qd": qd, "p": p, "T": T, "V": V, "M": M, "C": C, "G": G,
+            "tip": o2 + R3 * sp.Matrix([p["g3"], 0, 0]).subs(p["g3"], 0)}
+
+
+@functools.lru_cache(maxsize=None)
+def _lambdified():
+    s = symbolic()
+    args = (*s["q"], *s["qd"], *[s["p"][n] for n in PARAMS])
+    return (sp.lambdify(args, s["M"], "numpy", cse=True), sp.lambdify(args, s["C"], "numpy", cse=True),
+            sp.lambdify(args, s["G"], "numpy", cse=True))
+
+
+class ArmDynamics:
+    """Numeric M(q), C(q, q̇), G(q) for one parameter set (lambdified from :func:`symbolic`).
+
+    Args:
+        params: mapping with every name of :data:`PARAMS` (SI units).
+    """
+
+    def __init__(self, params):
+        missing = [n for n in PARAMS if n not in params]
+        if missing:
+            raise KeyError(f"missing dynamic parameters {missing}")
+        self.params = {n: float(params[n]) for n in PARAMS}
+        self._pv = tuple(self.params[n] for n in PARAMS)
+        self._M, self._C, self._G = _lambdified()
+
+    def with_params(self, **changes) -> "ArmDynamics":
+        return ArmDynamics({**self.params, **changes})
+
+    def M(self, q) -> np.ndarray:
+        """Mass matrix [kg·m²], shape (3, 3)."""
+        return np.asarray(self._M(*q, 0.0, 0.0, 0.0, *self._pv), float)
+
+    def C(self, q, qd) -> np.ndarray:
+        """Christoffel Coriolis/centrifugal matrix [kg·m²/s], shape (3, 3); Ṁ − 2C is skew."""
+        return np.asarray(self._C(*q, *qd, *self._pv), float)
+
+    def G(self, q) -> np.ndarray:
+        """Gravity torque ∂V/∂q [N·m], shape (3,)."""
+        return np.asarray(self._G(*q, 0.0, 0.0, 0.0, *self._pv), float).reshape(3)
+
+    def bias(self, q, qd) -> np.ndarray:
+        """C(q, q̇) q̇ + G(q) [N·m] (MuJoCo's ``qfrc_bias``)."""
+        return self.C(q, qd) @ np.asarray(qd, float) + self.G(q)
+
+    def qdd(self, q, qd, tau) -> np.ndarray:
+        """Forward dynamics q̈ = M⁻¹(τ − C q̇ − G) [rad/s²]."""
+        return np.linalg.solve(self.M(q), np.asarray(tau, float) - self.bias(q, qd))
+
+    def regressor(self, q, qd, qrd, qrdd) -> tuple[np.ndarray, np.ndarray]:
+        """Slotine-Li split M q̈_r + C q̇_r + G = Y0 + Y·a, a = (m3, Ixx3, Iyy3, Izz3) (eq. 80).
+
+        The dynamics are linear in :data:`ADAPTIVE` (g3 held fixed), so column k of Y is the
+        difference between the model with a_k = 1 and a_k = 0 (others 0).  Returns (Y0 (3,), Y (3, 4)).
+        """
+        def tau(dyn):
+            return dyn.M(q) @ qrdd + dyn.C(q, qd) @ qrd + dyn.G(q)
+        zero = self.with_params(**{n: 0.0 for n in ADAPTIVE})
+        y0 = tau(zero)
+        Y = np.empty((3, len(ADAPTIVE)))
+        for k, n in enumerate(ADAPTIVE):
+            Y[:, k] = tau(zero.with_params(**{n: 1.0})) - y0
+        return y0, Y
+
+
+def composite_link3(*, m_link: float, l_com: float, I_link, m_pay: float, l_pay: float, I_pay) -> dict:
+    """Link 3 and a payload rigidly fixed to it, both with centres on the x3 axis, as one body.
+
+    Mass m = m_link + m_pay, centre g3 = (m_link l_com + m_pay l_pay)/m, principal inertias about the
+    composite centre by the parallel-axis theorem (offsets along x3 add to Iyy and Izz only).
+    """
+    m = m_link + m_pay
+    g3 = (m_link * l_com + m_pay * l_pay) / m
+    dl, dp = l_com - g3, l_pay - g3
+    Ixx = I_link[0] + I_pay[0]
+    Iyy = I_link[1] + m_link * dl ** 2 + I_pay[1] + m_pay * dp ** 2
+    Izz = I_link[2] + m_link * dl ** 2 + I_pay[2] + m_pay * dp ** 2
+    return {"m3": m, "g3": g3, "Ixx3": Ixx, "Iyy3": Iyy, "Izz3": Izz}
