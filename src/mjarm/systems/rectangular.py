@@ -600,3 +600,320 @@ def render_move(mv: Move, path, p: ParamSet, *, load: float = 0.0, gravity: bool
 register_system(System(name=SYSTEM, title="Rectangular rack-and-pinion arm (seed 000, ch. III-VI)", source=SOURCE,
                        add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize,
                        add_critical_load_arguments=add_critical_load_arguments, critical_load=critical_load_cli))
+
+
+# ----------------------------------------------------------------------------------------------
+# Experiments (ch. III and VI)
+# ----------------------------------------------------------------------------------------------
+ROBUSTNESS_CASES = {
+    # name: (factors, thesis critical load, source)
+    "nominal": ({}, 0.83, "Figs 6.4-6.12, ch. VI.B.1.a"),
+    "R-10%, L+10%": ({"R": 0.9, "L": 1.1}, 0.94, "Figs 6.26-6.31, ch. VI.C"),
+    "R-10%, L+10%, Kt,Kv+10%": ({"R": 0.9, "L": 1.1, "Kt": 1.1, "Kv": 1.1}, 1.08, "Figs 6.32-6.35, ch. VI.C"),
+    "R-10%, L+10%, Kt,Kv-10%": ({"R": 0.9, "L": 1.1, "Kt": 0.9, "Kv": 0.9}, 0.80, "Figs 6.36-6.39, ch. VI.C"),
+}
+
+
+def _fig_dir(ctx: ExperimentContext) -> Path:
+    d = Path(ctx.out_dir) / SYSTEM
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def _move_comparisons(res: ExperimentResult, key: str, fig: str, mv: Move, mv_pub: Move, ref: Move) -> None:
+    m, mp = metrics(mv), metrics(mv_pub)
+    res.add(Comparison(f"{SYSTEM}.{key}.move_time", SOURCE, fig, "move time (slowest axis within 1e-4 in)", "ms",
+                       42.0, m["move_time_s"] * 1e3, mp["move_time_s"] * 1e3, atol=1.0,
+                       errata="E000-R06" if abs(m["move_time_s"] * 1e3 - 42.0) > 1.0 else None,
+                       note="thesis: 'from Figure 6.2 this time is read 42 msec' (read off a plot: ±1 ms)"))
+    res.add(Comparison(f"{SYSTEM}.{key}.axis_order", SOURCE, fig, "order in which the axes complete", "-",
+                       "y z x", " ".join(m["axis_order"]), " ".join(mp["axis_order"]), status=(
+                           "match" if m["axis_order"] == ["y", "z", "x"] else "mismatch"),
+                       note="ch. VI.B.1.a: y first, x last, z intermediate"))
+    res.add(Comparison(f"{SYSTEM}.{key}.steady_state_error", SOURCE, fig, "steady-state error band (largest axis)",
+                       "in", [1e-6, 1e-4], max(m["steady_state_error"]), max(mp["steady_state_error"]),
+                       note="'a steady state accuracy of the order of 1e-5 inches': band one decade either side"))
+    cv = compare_moves(mv, ref)
+    res.crossval["MuJoCo vs DSL replay: max |ΔCR| / stroke"] = {
+        "max_error": max(cv["max_position_diff_fraction_of_stroke"]), "tolerance": 0.01, "unit": "-"}
+    res.crossval["MuJoCo vs DSL replay: 2% settling time"] = {
+        "max_error": float(np.max(np.abs(cv["settle_time_diff_s"]))), "tolerance": 1e-3, "unit": "s"}
+    res.crossval["MuJoCo vs DSL replay: move time"] = {
+        "max_error": abs(cv["move_time_diff_s"]), "tolerance": 1e-3, "unit": "s"}
+
+
+@experiment(SYSTEM, "unloaded", title="Unloaded arm, no gravity", reproduces="Figs 6.1-6.3", source=SOURCE,
+            quick=True, cost_s=3)
+def exp_unloaded(ctx: ExperimentContext) -> ExperimentResult:
+    res = ExperimentResult(f"{SYSTEM}.unloaded", SYSTEM, "Unloaded arm, no gravity", "Figs 6.1-6.3")
+    mv, mv_pub = run(AS_RUN), run(PUBLISHED)
+    ref = reference_run(AS_RUN)
+    _move_comparisons(res, "unloaded", "Figs 6.1-6.3, ch. VI.B.1.a", mv, mv_pub, ref)
+    res.metrics = {"as-run": metrics(mv), "published": metrics(mv_pub), "dsl_replay": metrics(ref)}
+    if ctx.plots:
+        for path, cap in zip(plot_move(mv, _fig_dir(ctx), "unloaded", "unloaded arm, no gravity", ref=ref),
+                             ("Fig. 6.1 phase plane", "Fig. 6.2 step response", "Fig. 6.3 error curves")):
+            res.figure(path, f"{cap} (unloaded, no gravity; as-run parameters; dotted: DSL replay)")
+    if ctx.video:
+        v = render_move(mv, _fig_dir(ctx) / "unloaded.mp4", AS_RUN)
+        v["caption"] = "Unloaded unit step on all three axes (Figs 6.1-6.3), 50× slow motion"
+        res.videos.append(v)
+    return res
+
+
+def _critical_pair(factors: dict, *, gravity: bool = False, targets=None) -> tuple[dict, dict]:
+    a = critical_load(AS_RUN.scaled(**factors) if factors else AS_RUN, gravity=gravity, targets_in=targets)
+    b = critical_load(PUBLISHED.scaled(**factors) if factors else PUBLISHED, gravity=gravity, targets_in=targets,
+                      hi=4.0)
+    return a, b
+
+
+@experiment(SYSTEM, "loads", title="Loaded arm and the critical load, no gravity", reproduces="Figs 6.4-6.12",
+            source=SOURCE, cost_s=20)
+def exp_loads(ctx: ExperimentContext) -> ExperimentResult:
+    res = ExperimentResult(f"{SYSTEM}.loads", SYSTEM, "Loaded arm and the critical load, no gravity", "Figs 6.4-6.12")
+    figs = {0.83: "Figs 6.4-6.6", 0.9: "Figs 6.7-6.9", 1.5: "Figs 6.10-6.12"}
+    for load, fig in figs.items():
+        mv = run(AS_RUN, load=load, duration=0.12)
+        res.metrics[f"load {load}"] = metrics(mv)
+        if ctx.plots and not ctx.quick:
+            for path, cap in zip(plot_move(mv, _fig_dir(ctx), f"load_{load:g}", f"load {load:g}, no gravity"),
+                                 ("phase plane", "step response", "error curves")):
+                res.figure(path, f"{fig}: {cap}, load {load:g} oz·s²/in (as-run)")
+    over_15 = res.metrics["load 1.5"]["overshoot"]
+    res.add(Comparison(f"{SYSTEM}.loads.overshoot_at_1.5", SOURCE, "Figs 6.10-6.12", "all axes overshoot at load 1.5",
+                       "-", "yes", "yes" if min(over_15) > OVERSHOOT_CRITERION_IN else "no",
+                       status="match" if min(over_15) > OVERSHOOT_CRITERION_IN else "mismatch",
+                       note=f"overshoot x, y, z = {', '.join(f'{x:.3f}' for x in over_15)} in"))
+    a, b = _critical_pair({})
+    res.add(Comparison(f"{SYSTEM}.critical_load.nominal", SOURCE, "Figs 6.4-6.12, ch. VI.B.1.a", "critical load",
+                       "oz/in/sec²", 0.83, a["critical_load"], b["critical_load"], rtol=0.05,
+                       note=CRITERION + f"; closed form (z axis) {critical_load_analytic(AS_RUN)[2]:.3f}; "
+                       "text parameters give their own value (errata E000-R01)"))
+    res.metrics["critical_load"] = {"as-run": a, "published": b,
+                                    "analytic_per_axis_as_run": critical_load_analytic(AS_RUN).tolist(),
+                                    "analytic_per_axis_published": critical_load_analytic(PUBLISHED).tolist()}
+    ref = critical_load(AS_RUN, engine="reference")
+    res.crossval["critical load: MuJoCo vs DSL replay"] = {
+        "max_error": abs(a["critical_load"] - ref["critical_load"]), "tolerance": 0.02, "unit": "oz·s²/in"}
+    res.metrics["critical_load"]["dsl_replay"] = ref
+    return res
+
+
+@experiment(SYSTEM, "robustness", title="Robustness to ±10 % motor parameters, no gravity",
+            reproduces="Figs 6.22-6.39", source=SOURCE, cost_s=40)
+def exp_robustness(ctx: ExperimentContext) -> ExperimentResult:
+    res = ExperimentResult(f"{SYSTEM}.robustness", SYSTEM, "Robustness to ±10 % motor parameters", "Figs 6.22-6.39")
+    base = metrics(run(AS_RUN))["settle_time_s"]
+    for sign, fig in ((1.1, "Figs 6.22-6.23"), (0.9, "Figs 6.24-6.25")):
+        p = AS_RUN.scaled(Kt=sign, Kv=sign)
+        mv = run(p)
+        st = metrics(mv)["settle_time_s"]
+        dst = np.array(st) - np.array(base)
+        same_sign = bool(np.all(np.sign(dst) == np.sign(sign - 1.0)) or np.all(np.abs(dst) < 2e-4))
+        res.metrics[f"Kt,Kv x{sign}"] = {"settle_time_s": st, "change_s": dst.tolist()}
+        res.add(Comparison(f"{SYSTEM}.robustness.ktkv_{sign}", SOURCE, fig,
+                           f"settling-time change with Kt, Kv ×{sign} has the sign of the variation (all axes)", "-",
+                           "yes", "yes" if same_sign else "no", None,
+                           status="match" if same_sign else "mismatch",
+                           note=f"Δ 2 % settling x, y, z = {', '.join(f'{x * 1e3:+.2f}' for x in dst)} ms "
+                                "(thesis: 'very small ... has the same sign with the variation')"))
+        if ctx.plots:
+            paths = plot_move(mv, _fig_dir(ctx), f"ktkv_{sign}", f"Kt, Kv ×{sign}, unloaded")
+            res.figure(paths[0], f"{fig}: phase plane with Kt and Kv ×{sign} (unloaded, as-run)")
+    for name, (factors, thesis, fig) in ROBUSTNESS_CASES.items():
+        if name == "nominal":
+            continue
+        a, b = _critical_pair(factors)
+        res.add(Comparison(f"{SYSTEM}.critical_load.{name}", SOURCE, fig, f"critical load, {name}", "oz/in/sec²",
+                           thesis, a["critical_load"], b["critical_load"], rtol=0.05, note=CRITERION))
+        res.metrics[f"critical_load {name}"] = {"as-run": a, "published": b,
+                                                "analytic_as_run": float(critical_load_analytic(AS_RUN.scaled(**factors)).min())}
+    return res
+
+
+@experiment(SYSTEM, "disturbance", title="Disturbance rejection, no gravity", reproduces="Figs 6.16-6.21",
+            source=SOURCE, cost_s=6)
+def exp_disturbance(ctx: ExperimentContext) -> ExperimentResult:
+    res = ExperimentResult(f"{SYSTEM}.disturbance", SYSTEM, "Disturbance rejection", "Figs 6.16-6.21")
+    figs = {0.010: "Figs 6.16-6.17", 0.020: "Figs 6.18-6.19", 0.050: "Figs 6.20-6.21"}
+    for t0, fig in figs.items():
+        mv = run(AS_RUN, disturbance={"t0": t0}, duration=0.12)
+        ref = reference_run(AS_RUN, disturbance={"t0": t0}, duration=0.12)
+        final = np.abs(mv.error[-1])
+        res.add(Comparison(f"{SYSTEM}.disturbance.{int(t0 * 1e3)}ms", SOURCE, fig,
+                           f"final error after the 2 ms pulse at {t0 * 1e3:.0f} ms (largest axis)", "in",
+                           [0.0, 1e-4], float(final.max()), None,
+                           note="App. D: RTH = REF + 10·(STEP(t0) − STEP(t0 + 2 ms)) [motor rad]; 'all links go to the commanded position'"))
+        cv = compare_moves(mv, ref)
+        res.crossval[f"disturbance {t0 * 1e3:.0f} ms: max |ΔCR| / stroke"] = {
+            "max_error": max(cv["max_position_diff_fraction_of_stroke"]), "tolerance": 0.01, "unit": "-"}
+        if ctx.plots:
+            paths = plot_move(mv, _fig_dir(ctx), f"disturbance_{int(t0 * 1e3)}ms", f"disturbance at {t0 * 1e3:.0f} ms", ref=ref)
+            res.figure(paths[0], f"{fig.split('-')[0]}: phase plane, disturbance at {t0 * 1e3:.0f} ms")
+            res.figure(paths[1], f"{fig}: step response, disturbance at {t0 * 1e3:.0f} ms")
+    return res
+
+
+@experiment(SYSTEM, "pickup", title="Load pick-up and return", reproduces="Figs 6.13-6.15", source=SOURCE, cost_s=3)
+def exp_pickup(ctx: ExperimentContext) -> ExperimentResult:
+    res = ExperimentResult(f"{SYSTEM}.pickup", SYSTEM, "Load pick-up (0.3) and return", "Figs 6.13-6.15")
+    mv = run(AS_RUN, pickup={"load": 0.3}, duration=0.12)
+    t_pick = mv.meta["picked_at"]
+    back = metrics(mv, t_from=t_pick)
+    res.metrics = {"picked_at_s": t_pick, "return": back}
+    res.add(Comparison(f"{SYSTEM}.pickup.return_overshoot", SOURCE, "Figs 6.13-6.15",
+                       "largest overshoot on the return with load 0.3", "in", [-1.0, OVERSHOOT_CRITERION_IN],
+                       max(back["overshoot"]), None,
+                       note="'good curve following characteristics for all joints' (0.3 < critical load); "
+                            "the load is picked when the slowest axis completes the move (1e-4 in)"))
+    if ctx.plots:
+        for path, cap in zip(plot_move(mv, _fig_dir(ctx), "pickup", "pick-up (load 0.3) and return"),
+                             ("Fig. 6.13 phase plane", "Fig. 6.14 time response", "Fig. 6.15 error curves")):
+            res.figure(path, f"{cap}, load pick-up 0.3 and return (as-run)")
+    return res
+
+
+@experiment(SYSTEM, "gravity", title="Gravitational torques included", reproduces="Figs 6.40-6.49",
+            source=SOURCE, cost_s=40)
+def exp_gravity(ctx: ExperimentContext) -> ExperimentResult:
+    res = ExperimentResult(f"{SYSTEM}.gravity", SYSTEM, "Gravitational torques included", "Figs 6.40-6.49")
+    mv = run(AS_RUN, gravity=True)
+    ref = reference_run(AS_RUN, gravity=True)
+    m = metrics(mv)
+    tail = mv.t >= mv.t[-1] - 0.010
+    z_err = float(np.mean(mv.error[tail, 2]))
+    res.add(Comparison(f"{SYSTEM}.gravity.z_steady_state_error", SOURCE, "Figs 6.40-6.42, ch. VI.B.2",
+                       "z-axis mean steady-state error (positive: stops below the command)", "in", [1e-6, 1e-4],
+                       z_err, None, note="'stops 1e-5 inches lower than the desired position'"))
+    cv = compare_moves(mv, ref)
+    res.crossval["gravity: MuJoCo vs DSL replay max |ΔCR| / stroke"] = {
+        "max_error": max(cv["max_position_diff_fraction_of_stroke"]), "tolerance": 0.01, "unit": "-"}
+    nominal = critical_load(AS_RUN)["critical_load"]
+    up_a, up_b = _critical_pair({}, gravity=True)
+    res.add(Comparison(f"{SYSTEM}.critical_load.gravity_against", SOURCE, "Figs 6.43-6.45, ch. VI.B.2",
+                       "critical load moving against gravity (z up)", "oz/in/sec²", 0.86, up_a["critical_load"],
+                       up_b["critical_load"], rtol=0.05, note=CRITERION))
+    dn_a = critical_load(AS_RUN, gravity=True, targets_in=[1.0, 1.0, -1.0])
+    change_up = up_a["critical_load"] / nominal - 1.0
+    change_dn = dn_a["critical_load"] / nominal - 1.0
+    res.add(Comparison(f"{SYSTEM}.critical_load.gravity_change_against", SOURCE, "ch. VI.B.2",
+                       "change of the critical load moving against gravity", "%", 3.0, 100 * change_up, None,
+                       atol=1.5, note="thesis: 'a small (3%) change ... positive against gravity'"))
+    res.add(Comparison(f"{SYSTEM}.critical_load.gravity_change_with", SOURCE, "ch. VI.B.2",
+                       "change of the critical load moving with gravity (z down)", "%", -3.0, 100 * change_dn, None,
+                       atol=1.5, note="thesis: '... negative if it is moving with gravity'"))
+    res.metrics = {"unloaded": m, "critical_load_against": up_a, "critical_load_against_published": up_b,
+                   "critical_load_with": dn_a, "nominal_no_gravity": nominal}
+    mvd = run(AS_RUN, gravity=True, disturbance={"t0": 0.050}, duration=0.12)
+    res.add(Comparison(f"{SYSTEM}.gravity.disturbance_50ms", SOURCE, "Figs 6.46-6.47",
+                       "final error after the pulse at 50 ms, with gravity", "in", [0.0, 1e-4],
+                       float(np.abs(mvd.error[-1]).max()), None, note="'all links go to the commanded position'"))
+    mvr = run(AS_RUN.scaled(Kt=0.9, Kv=0.9, R=0.9, L=1.1), gravity=True, load=0.82, duration=0.12)
+    res.add(Comparison(f"{SYSTEM}.gravity.robust_0.82", SOURCE, "Figs 6.48-6.49",
+                       "overshoot with Kt, Kv, R −10 %, L +10 %, load 0.82, gravity", "in", [-1.0, OVERSHOOT_CRITERION_IN],
+                       max(metrics(mvr)["overshoot"]), None, note="'behaves exactly as under no gravity'"))
+    if ctx.plots:
+        for path, cap in zip(plot_move(mv, _fig_dir(ctx), "gravity", "unloaded, with gravity", ref=ref),
+                             ("Fig. 6.40 phase plane", "Fig. 6.41 step response", "Fig. 6.42 error curves")):
+            res.figure(path, f"{cap} (unloaded, with gravity, as-run)")
+        mv86 = run(AS_RUN, gravity=True, load=0.86, duration=0.12)
+        paths = plot_move(mv86, _fig_dir(ctx), "gravity_load_0.86", "load 0.86, with gravity")
+        res.figure(paths[1], "Fig. 6.44 step response, load 0.86 with gravity (as-run)")
+    return res
+
+
+@experiment(SYSTEM, "model_alone", title="The second-order model alone (ch. III)", reproduces="Figs 3.2-3.3",
+            source=SOURCE, quick=True, cost_s=1)
+def exp_model_alone(ctx: ExperimentContext) -> ExperimentResult:
+    """App. A: the ideal model C̈ = Km·V under curve following, Km = 59.29, 1 in step (RO = 0.5).
+
+    Closed form: full acceleration until Km·Vsat·t equals A·K1·sqrt(R − ½·Km·Vsat·t²), then the
+    curve Ė = −A·K1·sqrt(E), reached in 2·sqrt(E_s)/(A·K1).  The simulation (exact per-step
+    integration, 1 µs) must agree.
+    """
+    res = ExperimentResult(f"{SYSTEM}.model_alone", SYSTEM, "Second-order model alone", "Figs 3.2-3.3")
+    km, vsat, k1, ro = 59.29, 150.0, 0.6, 0.5
+    a = np.sqrt(2 * km * vsat)
+    ref = 1.0 / ro
+    # switching time: (km vsat t)^2 = (a k1)^2 (ref - km vsat t^2 / 2)
+    acc = km * vsat
+    qa, qb = acc ** 2 + (a * k1) ** 2 * acc / 2, (a * k1) ** 2 * ref
+    ts = np.sqrt(qb / qa)
+    es = ref - 0.5 * acc * ts ** 2
+    e_done = 1e-4 / ro                       # 'arrived': within 1e-4 in
+    t_total = ts + 2 * (np.sqrt(es) - np.sqrt(e_done)) / (a * k1)
+    h = 1e-6
+    n = int(0.1 / h)
+    c = cd = 0.0
+    t_hit = None
+    cs = np.empty(n)
+    vel = np.empty(n)
+    xd = np.empty(n)
+    for i in range(n):
+        e = ref - c
+        x = np.sign(e) * a * k1 * np.sqrt(abs(e))
+        v = min(max(1e4 * (x - cd), -vsat), vsat)
+        c += cd * h + 0.5 * km * v * h * h
+        cd += km * v * h
+        cs[i], vel[i], xd[i] = c, cd, x
+        if t_hit is None and ref - c < e_done:
+            t_hit = (i + 1) * h
+    res.crossval["model alone: simulated vs closed-form arrival time"] = {
+        "max_error": abs(t_hit - t_total), "tolerance": 2e-4, "unit": "s"}
+    res.metrics = {"switch_time_s": ts, "arrival_time_closed_form_s": t_total, "arrival_time_simulated_s": t_hit,
+                   "peak_velocity_in_s": float(vel.max() * ro)}
+    res.add(Comparison(f"{SYSTEM}.model_alone.final_position", SOURCE, "Fig. 3.3", "final position of the model", "in",
+                       1.0, float(cs[-1] * ro), None, atol=1e-4, note="'good performance of the model'"))
+    if ctx.plots:
+        from ..plots import COLORS, new_figure, save
+        tt = np.arange(1, n + 1) * h
+        fig, ax = new_figure(1, 2, title="Second-order model alone, Km = 59.29, 1 in step (App. A)", figsize=(9, 3.6))
+        ax[0, 0].plot(cs * ro, vel * ro, color=COLORS["model"], label="ĊX (model)")
+        ax[0, 0].plot(cs * ro, xd * ro, color=COLORS["command"], ls="--", label="ẊX (commanded velocity)")
+        ax[0, 0].set_xlabel("CX (in)"); ax[0, 0].set_ylabel("velocity (in/s)"); ax[0, 0].legend()
+        ax[0, 1].plot(tt * 1e3, cs * ro, color=COLORS["model"], label="CX (model)")
+        ax[0, 1].axhline(1.0, color=COLORS["command"], ls="--", label="R")
+        ax[0, 1].set_xlabel("time (ms)"); ax[0, 1].set_ylabel("position (in)"); ax[0, 1].legend()
+        res.figure(save(fig, _fig_dir(ctx) / "model_alone.png"), "Figs 3.2-3.3: phase plane and step response of the model alone")
+    return res
+
+
+@experiment(SYSTEM, "actuator_loop", title="The dcmotor current step and the integrator choice",
+            reproduces="eq. 3.1 (errata E000-R05)", source=SOURCE, quick=True, cost_s=2)
+def exp_actuator_loop(ctx: ExperimentContext) -> ExperimentResult:
+    """Current response to a 1 V step with the shaft locked vs i(t) = V/R·(1 − exp(−t R/L))."""
+    res = ExperimentResult(f"{SYSTEM}.actuator_loop", SYSTEM, "dcmotor current step, integrators", "eq. 3.1")
+    p = AS_RUN
+    for integ in ("euler", "implicitfast", "rk4"):
+        err = current_step_error(p, integrator=integ)
+        res.crossval[f"current step, {integ}, h = 10 µs: max |i − i_exact| / i_ss"] = {
+            "max_error": err, "tolerance": 1e-9 if integ != "rk4" else None, "unit": "-",
+            "note": "exact update" if integ != "rk4" else "RK4: exact update of the stage-averaged derivative, first order (not used)"}
+        res.metrics[integ] = err
+    return res
+
+
+def current_step_error(p: ParamSet, *, integrator: str = "euler", timestep: float = 1e-5, volts: float = 1.0,
+                       duration: float = 1e-3) -> float:
+    """Largest relative error of MuJoCo's dcmotor current vs the analytic first-order lag (rotor locked).
+
+    The rotor is locked by giving the x slide an enormous mass (ω ≈ 0 so no back-EMF): i(t) = V/R·(1 − e^{−tR/L}).
+    """
+    spec = build_spec(p, timestep=timestep, integrator=integrator)
+    spec.body("x_carriage").mass = 1e12
+    m = compile_spec(spec)
+    d = mujoco.MjData(m)
+    s = dcmotor_voltage_scale(p.si("Kt"), p.si("Kv"))
+    drive = DCMotorDrive(m, ACTUATORS, s)
+    u = np.array([volts, 0.0, 0.0])
+    n = int(round(duration / timestep))
+    worst = 0.0
+    tau = p.si("L") / p.si("R")
+    i_ss = volts / p.si("R")
+    for k in range(n):
+        drive.apply(d, u)
+        mujoco.mj_step(m, d)
+        exact = i_ss * (1.0 - np.exp(-d.time / tau))
+        worst = max(worst, abs(drive.current(d)[0] - exact) / i_ss)
+    return float(worst)
