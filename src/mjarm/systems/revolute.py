@@ -1,0 +1,371 @@
+"""The point-mass three-link revolute arm of seed 000 (Kalogiros 1987, ch. VII-IX, App. G-K).
+
+One module owns the system: its parameters (with provenance), the MjSpec builder of
+``models/revolute_arm``, the closed-loop run (the unchanged :class:`CurveFollower` on three native
+dcmotors, direct drive), the cross-check against the independent replay
+(:mod:`mjarm.reference.revolute_dsl`), metrics, critical-load bisection, the JOINT3-delay
+algorithm (ch. X), the experiments of ch. IX and the CLI handlers.
+
+Equations of motion (ch. VII, eqs. 7.3-7.5; App. G), joint order waist (θ1), shoulder (θ2),
+elbow (θ3), thesis units oz·in·s, angles in rad:
+
+    T = M(θ) θ̈ + b(θ, θ̇),  M = [[D11+Jm, 0, 0], [0, D22+Jm, D23], [0, D32, D33+Jm]],
+    b = [−D112 θ̇1θ̇2 − D113 θ̇1θ̇3,  D211 θ̇1² − D233 θ̇3² − D223 θ̇2θ̇3 + G2,  D311 θ̇1² + D322 θ̇2² + G3]
+
+and Ti = Kt·ii − Bm·θ̇i, L dii/dt = Vi − R ii − Kv θ̇i (eq. 3.1, Table 1 motor, gear 1).
+Units at the interface are the thesis': rad, rad/s, oz·s²/in for loads, seconds.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .. import units as U
+from ..actuators import DCMotorDrive, dcmotor_voltage_scale
+from ..controllers.curve_following import CurveFollower, JointEncoders
+from ..errors import ParameterError, check_finite_number
+from ..models import compile_spec, integrator_by_name, load_spec
+from ..params import P, ParamSet, parse_assignments
+from ..registry import ExperimentContext, System, experiment, register_system
+from ..results import Comparison, ExperimentResult
+from ..sim import Signal, simulate
+
+SYSTEM = "revolute"
+SOURCE = "seed 000 (Kalogiros 1987, NPS thesis)"
+JOINTS = ("waist", "shoulder", "elbow")
+ACTUATORS = tuple(f"{j}_motor" for j in JOINTS)
+MASS = U.OZS2_PER_IN_KG
+INERTIA = U.OZINS2_KGM2
+POINT_INERTIA_SI = 1.0e-10   # kg·m², isotropic inertia given to every point mass (MuJoCo needs > 0)
+
+# ----------------------------------------------------------------------------------------------
+# Parameters (thesis units as printed; SI by the factor)
+# ----------------------------------------------------------------------------------------------
+_COMMON = [
+    P("Jm", 0.033, "oz-in-sec²", INERTIA, "kg·m²", "seed 000, Table 1; ch. VII (Jm1 = Jm2 = Jm3 = 0.033); App. H J1-J3"),
+    P("Kt", 14.4, "oz-in/amp", U.OZIN_PER_A_NM_PER_A, "N·m/A", "seed 000, Table 1; App. H KT1-KT3", lo_open=True),
+    P("Kv", 0.1012, "volts-sec/rad", 1.0, "V·s/rad", "seed 000, Table 1; App. H KV1-KV3", lo_open=True),
+    P("Bm", 0.04297, "oz-in-sec/rad", U.OZINS_NMS, "N·m·s/rad", "seed 000, Table 1; App. H BM1-BM3"),
+    P("R", 0.91, "ohms", 1.0, "Ω", "seed 000, Table 1; App. H R1-R3", lo_open=True),
+    P("L", 1.0e-4, "H", 1.0, "H", "seed 000, Table 1 (100.0 μH); App. H L1-L3 = .0001", lo_open=True),
+    P("m1", 0.268, "oz/in/sec² (oz·s²/in)", MASS, "kg", "seed 000, ch. VII.C list; App. H M1", lo_open=True),
+    P("m2", 0.227, "oz/in/sec² (oz·s²/in)", MASS, "kg", "seed 000, ch. VII.C list; App. H M2", lo_open=True),
+    P("m3", 0.041, "oz/in/sec² (oz·s²/in)", MASS, "kg", "seed 000, ch. VII.C list; App. H M3", lo_open=True),
+    P("d1", 15.0, "in", U.IN_M, "m", "seed 000, ch. VII.C list; App. H D1", lo_open=True, hi=1000.0),
+    P("d2", 10.0, "in", U.IN_M, "m", "seed 000, ch. VII.C list; App. H D2", lo_open=True, hi=1000.0),
+    P("d3", 10.0, "in", U.IN_M, "m", "seed 000, ch. VII.C list; App. H D3", lo_open=True, hi=1000.0),
+    P("g", 386.4, "in/sec²", U.IN_M, "m/s²", "seed 000, ch. VII.C list; App. H/J G = 386.4"),
+    P("Km1", 0.4225, "rad/volt (rad/(V·s²))", 1.0, "rad/(V·s²)", "seed 000, ch. VIII.C (0.65²); App. H KM1", lo_open=True),
+    P("Km2", 0.4225, "rad/volt (rad/(V·s²))", 1.0, "rad/(V·s²)", "seed 000, ch. VIII.C (0.65²); App. H KM2", lo_open=True),
+    P("Km3", 4.0, "rad/volt (rad/(V·s²))", 1.0, "rad/(V·s²)", "seed 000, ch. VIII.C (2²); App. H KM3", lo_open=True),
+    P("K1", 0.6, "-", 1.0, "-", "seed 000, ch. III.B; App. H K1", lo_open=True),
+    P("K2", 10000.0, "-", 1.0, "-", "seed 000, ch. III.B; App. H K2", lo_open=True),
+    P("K", 1.0, "-", 1.0, "-", "seed 000, ch. III.B; App. H K", lo_open=True),
+    P("Vsat", 150.0, "volts", 1.0, "V", "seed 000, ch. III.B; App. H VSAT", lo_open=True),
+    P("T", 0.00025, "sec", 1.0, "s", "seed 000, App. H T = DELS = 0.00025", lo_open=True, hi=0.01),
+    P("DELT", 0.00005, "sec", 1.0, "s", "seed 000, App. H CONTRL DELT = 0.00005 (RKSFX)", lo_open=True, hi=0.001),
+    P("REF1", 1.0, "rad", 1.0, "rad", "seed 000, App. H REF1 (unit step, ch. IX.A)", lo=-3.0, hi=3.0),
+    P("REF2", 1.0, "rad", 1.0, "rad", "seed 000, App. H REF2", lo=-3.0, hi=3.0),
+    P("REF3", 1.0, "rad", 1.0, "rad", "seed 000, App. H REF3", lo=-3.0, hi=3.0),
+    P("load_gravity", 1.0, "flag", 1.0, "-", "assumption (the listings never show where LOAD enters)",
+      "1: the payload's weight acts (LOAD added to m3 in D and G terms); 0: payload gravity omitted "
+      "(as the rectangular listing's TL3 omits it, App. E); errata E000-V01", lo=0.0, hi=1.0),
+]
+
+PUBLISHED = ParamSet("published", _COMMON + [
+    P("d23_sin", 0.0, "flag", 1.0, "-", "seed 000, ch. VII.C: D22, D23 with cos θ3 (App. G, G.28)",
+      "the figures of ch. IX came from this form (errata E000-V02)", lo=0.0, hi=1.0),
+    P("coupling_previous", 0.0, "flag", 1.0, "-", "seed 000, eqs. 7.4-7.5 (simultaneous coupling)", lo=0.0, hi=1.0),
+], description="the equations the text states (ch. VII); the published figures of ch. IX came from them")
+
+AS_RUN = ParamSet("as-run", _COMMON + [
+    P("d23_sin", 1.0, "flag", 1.0, "-", "seed 000, App. H-K: D22, D23 written with SIN(CR3)",
+      "not a mechanical system (D23 ≠ D32); replayed by the reference only (errata E000-V02)", lo=0.0, hi=1.0),
+    P("coupling_previous", 1.0, "flag", 1.0, "-", "seed 000, App. H-K: TL2 = D23*CR3DDT + ... (previous evaluation)",
+      "errata E000-V03", lo=0.0, hi=1.0),
+], description="the DSL listings as printed (Appendices H-K); the reference replays them")
+
+PARAM_SETS = {"published": PUBLISHED, "as-run": AS_RUN}
+DEFAULT_SET = "published"
+
+SETTLE_FRACTION = 0.02          # move/settling band: 2 % of the 1 rad step (see metrics())
+ARRIVE_BAND_RAD = 1.0e-3        # "arrival": error stays below 1e-3 rad
+OVERSHOOT_CRITERION_RAD = 1.0e-3   # critical load: overshoot > 1e-3 rad (0.1 % of the step) on any joint
+MUJOCO_TIMESTEP = 5.0e-5        # = DELT; convergence checked in tests (E000-V05)
+DURATION = 0.6
+
+
+def param_set(name: str) -> ParamSet:
+    try:
+        return PARAM_SETS[name]
+    except KeyError:
+        raise ParameterError("--params", name, "one of " + ", ".join(PARAM_SETS)) from None
+
+
+def reference_constants(p: ParamSet, *, load: float = 0.0, gravity: bool = False):
+    """The reference's :class:`RevoluteConstants` from a ParamSet (thesis units)."""
+    from ..reference.revolute_dsl import RevoluteConstants
+    three = lambda k: (p.v(k),) * 3  # noqa: E731
+    return RevoluteConstants(m1=p.v("m1"), m2=p.v("m2"), m3=p.v("m3"), load=load,
+                             load_gravity=1.0 if p.v("load_gravity") > 0.5 else 0.0, d1=p.v("d1"), d2=p.v("d2"),
+                             d3=p.v("d3"), g=p.v("g") if gravity else 0.0, jm=three("Jm"), kt=three("Kt"),
+                             kv=three("Kv"), r=three("R"), l=three("L"), bm=three("Bm"),
+                             km0=(p.v("Km1"), p.v("Km2"), p.v("Km3")))
+
+
+# ----------------------------------------------------------------------------------------------
+# Model
+# ----------------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class Arm:
+    model: mujoco.MjModel
+    params: ParamSet
+    load: float
+    gravity: bool
+    drive: DCMotorDrive
+    encoders: JointEncoders
+
+
+def build_spec(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False,
+               timestep: float = MUJOCO_TIMESTEP, integrator: str = "euler") -> mujoco.MjSpec:
+    """The arm as an ``MjSpec``: masses m1-m3 and the payload ``load`` [oz·s²/in] as point masses at
+    the link ends, link lengths d1-d3, the Table 1 dcmotor (gear 1, armature Jm, damping Bm) on every
+    joint, gravity −g along z when ``gravity``.  The listing's SIN(CR3) form (``d23_sin = 1``) is not
+    a mechanical system and cannot be built: ParameterError.
+    """
+    load = check_finite_number("load", load, lo=0.0, hi=10.0)
+    timestep = check_finite_number("timestep", timestep, lo=1e-7, hi=1e-3)
+    if p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5:
+        raise ParameterError("params", p.name, "a mechanical parameter set (d23_sin = 0, coupling_previous = 0); "
+                             "the listing's SIN(CR3)/lagged coupling runs in the reference only")
+    spec = load_spec("revolute_arm", "scene.xml")
+    spec.option.timestep = timestep
+    spec.option.integrator = integrator_by_name(integrator)
+    spec.option.gravity = [0.0, 0.0, -p.si("g") if gravity else 0.0]
+    d1, d2, d3 = p.si("d1"), p.si("d2"), p.si("d3")
+    l1, l2, l3 = spec.body("link1"), spec.body("link2"), spec.body("link3")
+    l1.mass, l1.ipos = p.si("m1"), [0.0, 0.0, d1]
+    l2.pos, l2.mass, l2.ipos = [0.0, 0.0, d1], p.si("m2"), [d2, 0.0, 0.0]
+    l3.pos, l3.mass, l3.ipos = [d2, 0.0, 0.0], p.si("m3"), [d3, 0.0, 0.0]
+    for b in (l1, l2, l3):
+        b.inertia = [POINT_INERTIA_SI] * 3
+    spec.geom("link1_rod").fromto = [0, 0, 0, 0, 0, d1]
+    spec.geom("link2_rod").fromto = [0, 0, 0, d2, 0, 0]
+    spec.geom("link3_rod").fromto = [0, 0, 0, d3, 0, 0]
+    spec.geom("m1_ball").pos = [0, 0, d1]
+    spec.geom("m2_ball").pos = [d2, 0, 0]
+    spec.geom("m3_ball").pos = [d3, 0, 0]
+    spec.site("gripper").pos = [d3, 0, 0]
+    pay = spec.body("payload")
+    pay.pos = [d3, 0.0, 0.0]
+    pay.mass = load * MASS
+    pay.inertia = [0.0, 0.0, 0.0]
+    pay.gravcomp = 0.0 if p.v("load_gravity") > 0.5 else 1.0
+    s = dcmotor_voltage_scale(p.si("Kt"), p.si("Kv"))
+    vmax = p.v("Vsat") * s
+    for name in ACTUATORS:
+        a = spec.actuator(name)
+        a.gear[0] = 1.0
+        a.set_to_dcmotor(motorconst=[p.si("Kt"), p.si("Kv")], resistance=p.si("R"), inductance=[p.si("L"), 0.0])
+        a.armature = p.si("Jm")
+        a.damping = [p.si("Bm"), 0.0, 0.0]
+        a.ctrllimited = 1
+        a.ctrlrange = [-vmax, vmax]
+    return spec
+
+
+def build(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False,
+          timestep: float = MUJOCO_TIMESTEP, integrator: str = "euler") -> Arm:
+    model = compile_spec(build_spec(p, load=load, gravity=gravity, timestep=timestep, integrator=integrator))
+    s = dcmotor_voltage_scale(p.si("Kt"), p.si("Kv"))
+    return Arm(model, p, load, gravity, DCMotorDrive(model, ACTUATORS, s), JointEncoders(model, ACTUATORS))
+
+
+# ----------------------------------------------------------------------------------------------
+# Closed-loop runs
+# ----------------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class Move:
+    """One closed-loop run, thesis units (rad, rad/s, V, A), joint order waist, shoulder, elbow."""
+
+    t: np.ndarray
+    c: np.ndarray
+    cdot: np.ndarray
+    xdot: np.ndarray
+    cr: np.ndarray
+    crdot: np.ndarray
+    r: np.ndarray
+    v: np.ndarray
+    current: np.ndarray
+    km: np.ndarray
+    meta: dict
+
+    @property
+    def error(self) -> np.ndarray:
+        return self.r - self.cr
+
+
+def command_fn(targets: np.ndarray, *, delay3: float = 0.0, disturbance: dict | None = None):
+    """RR(t) [rad]: steps at t = 0 (JOINT3's at ``delay3``), plus App. I's pulse
+    ``50*(STEP(t0) − STEP(t0 + 0.01))`` on every joint when ``disturbance = {"t0": s}``."""
+    targets = np.asarray(targets, float)
+    pre = targets.copy()
+    pre[2] = 0.0
+    t0 = dur = amp = None
+    if disturbance:
+        t0, dur, amp = disturbance["t0"], disturbance.get("duration", 0.010), disturbance.get("amplitude_rad", 50.0)
+
+    def cmd(t):
+        base = pre if t < delay3 - 1e-12 else targets
+        if t0 is not None and (t0 - 1e-12) <= t < (t0 + dur - 1e-12):
+            return base + amp
+        return base
+    return cmd
+
+
+def _targets(p: ParamSet, targets) -> np.ndarray:
+    return np.array([p.v("REF1"), p.v("REF2"), p.v("REF3")] if targets is None else targets, float)
+
+
+def run(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False, duration: float = DURATION,
+        targets=None, delay3: float = 0.0, disturbance: dict | None = None, velocity: str = "measured",
+        timestep: float = MUJOCO_TIMESTEP, integrator: str = "euler", record_every: int | None = None) -> Move:
+    """One move of the MuJoCo arm under the (unchanged) curve follower.
+
+    A change of the command (JOINT3's delayed step, App. I's pulse) does not restart the adaptive
+    algorithm (``new_move_on_command_change=False``): the listings' N, FLAG and KM run on from t = 0.
+    """
+    duration = check_finite_number("duration", duration, lo=1e-3, hi=20.0)
+    delay3 = check_finite_number("delay3", delay3, lo=0.0, hi=5.0)
+    h = check_finite_number("timestep", timestep, lo=1e-7, hi=p.v("T"))
+    ratio = p.v("T") / h
+    if abs(ratio - round(ratio)) > 1e-6:
+        raise ParameterError("timestep", timestep, f"a divisor of the sampling interval T = {p.v('T')} s")
+    if record_every is None:
+        record_every = max(1, int(round(2.5e-4 / h)))
+    arm = build(p, load=load, gravity=gravity, timestep=h, integrator=integrator)
+    m = arm.model
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    targets = _targets(p, targets)
+    command = command_fn(targets, delay3=delay3, disturbance=disturbance)
+    ctl = CurveFollower(arm.drive, arm.encoders, km0=[p.v("Km1"), p.v("Km2"), p.v("Km3")], command=command,
+                        vsat=p.v("Vsat"), k1=p.v("K1"), k2=p.v("K2"), k=p.v("K"), t_sample=p.v("T"),
+                        velocity=velocity, new_move_on_command_change=False)
+    enc = arm.encoders
+    sig = {
+        "c": Signal(lambda m_, d_: ctl.c, "rad"),
+        "cdot": Signal(lambda m_, d_: ctl.cdot, "rad/s"),
+        "xdot": Signal(lambda m_, d_: ctl.xdot, "rad/s"),
+        "cr": Signal(lambda m_, d_: enc.angle(d_), "rad"),
+        "crdot": Signal(lambda m_, d_: enc.rate(d_), "rad/s"),
+        "r": Signal(lambda m_, d_: ctl.rth, "rad"),
+        "v": Signal(lambda m_, d_: ctl.v, "V"),
+        "current": Signal(lambda m_, d_: arm.drive.current(d_), "A"),
+        "km": Signal(lambda m_, d_: ctl.km, "rad/(V·s²)"),
+    }
+    tr = simulate(m, d, ctl, duration=duration, signals=sig, record_every=record_every, system=SYSTEM)
+    meta = {"engine": "mujoco", "params": p.name, "load": load, "gravity": gravity, "timestep": h,
+            "integrator": integrator, "velocity": velocity, "delay3": delay3, "disturbance": disturbance,
+            "targets": targets.tolist()}
+    return Move(tr.t, *(tr[k] for k in ("c", "cdot", "xdot", "cr", "crdot", "r", "v", "current", "km")), meta=meta)
+
+
+def listing_for(p: ParamSet, **overrides):
+    """The reference :class:`Listing` for a parameter set (trig / coupling from its flags)."""
+    from ..reference.revolute_dsl import Listing
+    kw = dict(trig="sin" if p.v("d23_sin") > 0.5 else "cos",
+              coupling="previous" if p.v("coupling_previous") > 0.5 else "simultaneous",
+              k=p.v("K"), k1=p.v("K1"), k2=p.v("K2"), vsat=p.v("Vsat"), t_sample=p.v("T"), delt=p.v("DELT"))
+    kw.update(overrides)
+    return Listing(**kw)
+
+
+def reference_run(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False, duration: float = DURATION,
+                  targets=None, delay3: float = 0.0, disturbance: dict | None = None, record_every: int = 5,
+                  **listing) -> Move:
+    """The same move by the independent replay of App. H-K (RK4 at DELT, SAMPLE at T).
+
+    ``listing`` overrides :class:`~mjarm.reference.revolute_dsl.Listing` fields (velocity, switch,
+    km_rule, trig, coupling); defaults: the parameter set's trig/coupling and the reconstructed
+    SAMPLE section (estimator, FLAG, eq. 4.9).
+    """
+    from ..reference.revolute_dsl import simulate as ref_simulate
+    targets = _targets(p, targets)
+    cst = reference_constants(p, load=load, gravity=gravity)
+    lst = listing_for(p, **listing)
+    tr = ref_simulate(cst, lst, duration, command=command_fn(targets, delay3=delay3, disturbance=disturbance),
+                      record_every=record_every)
+    meta = {"engine": "reference", "params": p.name, "load": load, "gravity": gravity, "delay3": delay3,
+            "disturbance": disturbance, "targets": targets.tolist(), "listing": dataclasses.asdict(lst)}
+    return Move(tr.t, tr.c, tr.cdot, tr.xdot, tr.cr, tr.crdot, tr.rr, tr.v, tr.current, tr.km, meta=meta)
+
+
+# ----------------------------------------------------------------------------------------------
+# Metrics
+# ----------------------------------------------------------------------------------------------
+def _last_exit(t, err, band):
+    out = np.abs(err) > band
+    if not out.any():
+        return float(t[0])
+    i = int(np.flatnonzero(out)[-1])
+    return float(t[i + 1]) if i + 1 < len(t) else float("nan")
+
+
+def metrics(mv: Move) -> dict:
+    """Per-joint metrics in thesis units (rad, s), joint order waist, shoulder, elbow.
+
+    * ``settle_time_s``: time after which |R − CR| stays ≤ 2 % of the step.
+    * ``move_time_s``: the slowest joint's 2 % settling time.  The thesis reads the move time off the
+      step-response plot (0.4 rad per division, Fig. 9.2), where 2 % of the step is about the line
+      width; ``arrive_time_s`` (error ≤ 1e-3 rad) is reported beside it.
+    * ``overshoot``: per joint, the largest excursion beyond the final command in the direction of
+      the move [rad] (≤ 0: none); ``steady_state_error``: max |error| over the last 20 ms [rad].
+    * ``joint2_min_velocity``: JOINT2's minimum velocity (its reverse motion, ch. IX) [rad/s], and
+      ``joint2_reverse_s``: how long JOINT2 moves against its command (velocity sign) [s];
+      ``joint2_reverse_position_s``: until CR2 is back at its start.
+    """
+    t, cr, r = mv.t, mv.cr, mv.r
+    r_final = r[-1]
+    step = r_final - cr[0]
+    direction = np.where(step >= 0, 1.0, -1.0)
+    err = r_final - cr
+    settle = [_last_exit(t, err[:, i], SETTLE_FRACTION * max(abs(step[i]), 1e-12)) for i in range(3)]
+    arrive = [_last_exit(t, err[:, i], ARRIVE_BAND_RAD) for i in range(3)]
+    overshoot = ((cr - r_final) * direction).max(axis=0)
+    tail = t >= t[-1] - 0.020
+    sse = np.abs(err[tail]).max(axis=0)
+    v2 = mv.crdot[:, 1] * direction[1]
+    imin = int(np.argmin(v2))
+    rev = 0.0
+    if v2[imin] < 0:
+        back = np.flatnonzero(v2[imin:] >= 0)
+        rev = float(t[imin + back[0]]) if len(back) else float("nan")
+    x2 = (cr[:, 1] - cr[0, 1]) * direction[1]
+    rev_pos = 0.0
+    if x2.min() < 0:
+        ineg = int(np.argmin(x2))
+        back = np.flatnonzero(x2[ineg:] >= 0)
+        rev_pos = float(t[ineg + back[0]]) if len(back) else float("nan")
+    order = [JOINTS[i] for i in np.argsort(settle)]
+    return {"move_time_s": float(np.max(settle)), "arrive_time_s": arrive, "settle_time_s": settle,
+            "overshoot": overshoot.tolist(), "steady_state_error": sse.tolist(), "joint_order": order,
+            "joint2_min_velocity": float(v2[imin] * direction[1]), "joint2_reverse_s": rev,
+            "joint2_reverse_position_s": rev_pos, "joint2_min_position": float(x2.min() * direction[1])}
+
+
+def compare_moves(a: Move, b: Move) -> dict:
+    """MuJoCo vs reference: largest |ΔCR| as a fraction of the stroke, and settling-time differences."""
+    cr_b = np.stack([np.interp(a.t, b.t, b.cr[:, i]) for i in range(3)], axis=1)
+    stroke = np.maximum(np.abs(a.r[-1] - a.cr[0]), 1e-12)
+    dpos = np.abs(a.cr - cr_b).max(axis=0) / stroke
+    ma, mb = metrics(a), metrics(b)
+    return {"max_position_diff_fraction_of_stroke": dpos.tolist(),
+            "settle_time_diff_s": (np.array(ma["settle_time_s"]) - np.array(mb["settle_time_s"])).tolist(),
+            "move_time_diff_s": ma["move_time_s"] - mb["move_time_s"]}
