@@ -1,0 +1,473 @@
+"""RoboPogo: the reaction-wheel inverted pendulum of seed 003, reproduced and balanced.
+
+Source: internship report "RoboPogo" (seed 003): sec. 2.2-2.4 (model, inertia, motor and gearbox,
+figs 6-8), sec. 3 (model verification, figs 10-12), appendix A2 (parameter block and the
+gear-selection bisection), appendix C (the DFT).  The OCR text lacks the equation images; the
+equations of motion used (and how they are read) are stated in :mod:`mjarm.reference.pogo`.
+
+The MuJoCo model (``models/pogo/pogo.xml``) has two hinges, ``foot`` (α1, absolute rod angle,
+0 = upright) and ``wheel_spin`` (α2, wheel relative to rod), and one native ``<dcmotor>``
+``motor`` (ctrl = terminal voltage, act = armature current) through gear κ::
+
+    (Ipa + Imc)·α̈1 + Imc·α̈2 = mp·g·l·sin α1
+    Imc·α̈1 + Imc·α̈2 = κ·Km·i,        L·di/dt = V − R·i − κ·Km·α̇2
+
+(MuJoCo's mass matrix for the bodies rod + module + wheel equals this with the module's inertia
+about y set to c_rr·mm·Rr², see :func:`build_spec`).  "0 V applied" (sec. 3) is read as the
+terminals shorted by the amplifier (V = 0 across the armature), so back-EMF current brakes the
+wheel relative to the rod: this is the only damping in the model.
+
+Integrator: ``Euler`` (semi-implicit) at h = 0.5 ms.  MuJoCo integrates the dcmotor current
+exactly over a step under Euler/implicitfast (first order only under RK4, where the activation
+is advanced with the stage derivatives); the mechanical part is first order in h under Euler, and
+the tests show the angle error against the scipy reference shrinking ∝ h.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..actuators import DCMotorDrive
+from ..errors import ParameterError, check_finite_number
+from ..models import compile_spec, integrator_by_name, load_spec
+from ..params import P, ParamSet
+from ..reference import pogo as ref
+from ..registry import ExperimentContext, System, experiment, register_system
+from ..results import Comparison, ExperimentResult
+from ..sim import Signal, simulate
+
+SYSTEM = "pogo"
+SOURCE = "seed 003 (RoboPogo internship report: reaction-wheel inverted pendulum)"
+RPM = math.pi / 30.0          # rpm -> rad/s
+DEG = math.pi / 180.0
+ERRATA = "docs/errata/pogo.md"
+
+
+# ----------------------------------------------------------------------------------------------
+# Parameters
+# ----------------------------------------------------------------------------------------------
+def _common() -> list:
+    A2 = "seed 003, appendix A2"
+    return [
+        P("l", 0.35, "m", 1, "m", A2 + " 'l = .35'", "rod length; γ = 1 puts the module at l", lo_open=True, lo=0.0, hi=2.0),
+        P("r", 0.1, "m", 1, "m", A2 + " 'r = 0.1'", "width of the rod", hi=1.0),
+        P("mr", 1.0, "kg", 1, "kg", A2 + " 'mr = 1'", "rod mass including motor stator", lo=0.0, lo_open=True, hi=20.0),
+        P("beta", 0.5, "-", 1, "-", A2 + " 'beta = 1/2'", "centre of gravity at β·l", hi=1.0),
+        P("mu", 1 / 12, "-", 1, "-", A2 + " 'mu = 1/12'", "rod inertia μ·mr·l² about its centre", hi=1.0),
+        P("nu", 1 / 12, "-", 1, "-", A2 + " 'nu = 1/12'", "rod inertia ν·mr·r² (beam)", hi=1.0),
+        P("me", 0.6, "kg", 1, "kg", A2 + " 'me = 0.6'", "motors, batteries, electronics (point mass at l)", hi=20.0),
+        P("Rr", 0.1, "m", 1, "m", A2 + " 'Rr = 0.1'", "wheel radius (hoops)", lo=0.0, lo_open=True, hi=1.0),
+        P("mw", 0.26, "kg", 1, "kg", A2 + " 'for j = 14:1:34, mw = j/100'",
+          "one wheel; nominal 0.26 = the grid value where Imc/Ipa = 0.020 (the report's optimum ratio, sec. 2.4)",
+          lo=0.0, lo_open=True, hi=5.0),
+        P("gamma", 1.0, "-", 1, "-", A2 + " 'gamma = 1'", "module at γ·l", hi=1.0),
+        P("tau", 1.0, "-", 1, "-", A2 + " 'tau = 1' (1 for hoop)", "Imc = τ·mm·Rr²", hi=1.0),
+        P("g", 9.807, "m/s²", 1, "m/s²", A2 + " / sec. 2.3 'g = 9.807'", hi=100.0),
+        P("rpm_noload", 8790, "rpm", RPM, "rad/s", A2 + " 'Ke = Vmax/(8790*pi/30)'", "no-load speed at Vmax", lo_open=True),
+        P("Vmax", 24.0, "V", 1, "V", A2 + " 'Vmax = 24' ; sec. 2.1 '24V'", "supply / amplifier saturation", lo_open=True, hi=100.0),
+        P("Vm", 12.0, "V", 1, "V", A2 + " 'Vm = 12' (size of input step)", "", hi=100.0),
+        P("Rm", 2.45, "ohm", 1, "ohm", A2 + " 'Rm = 2.45'", "", lo_open=True, hi=100.0),
+        P("LmoverRm", 0.01, "s", 1, "s", A2 + " 'LmoverRm = 0.01'", "electrical time constant", lo_open=True, hi=1.0),
+        P("acc", 0.1, "-", 1, "-", A2 + " 'acc = 0.1'", "accelerometer at acc·l along the rod", hi=1.0),
+        P("VperG", 1.0, "V/g", 1 / 9.807, "V/(m/s²)", A2 + " 'VperG = 1'", "accelerometer sensitivity"),
+        P("VsecperDeg", 2.5 / 50, "V/(deg/s)", 1 / DEG, "V/(rad/s)", A2 + " 'VsecperDeg = 2.5/50'", "gyro sensitivity"),
+        P("gyro_gain", 1.0, "-", 1, "-", A2 + " 'gyro_gain = 1'"),
+        P("encoder_res", 512, "counts/rev", 1, "counts/rev", A2 + " 'encoder_res = 512'", "on the wheel shaft", lo_open=True),
+        P("nbits", 8, "bits", 1, "bits", A2 + " 'nbits = 8'", "AD converters", lo=1, hi=24),
+        P("Ts", 0.01, "s", 1, "s", A2 + " 'Ts = 1/100'", "discrete-time control sample time", lo_open=True, hi=1.0),
+        P("a0_swing", 160.0, "deg", DEG, "rad", "seed 003, sec. 3 'initial angle set to 160 degrees'", hi=180.0),
+        P("Fs", 20.0, "Hz", 1, "Hz", "seed 003, appendix C 'Fs = 20'", lo_open=True),
+        P("L_dft", 401, "samples", 1, "samples", "seed 003, appendix C 'L = 401'", lo=2),
+        P("accuracy", 0.5, "deg", DEG, "rad", A2 + " 'accuracy = .5'", "bisection stop width", lo_open=True, hi=90.0),
+        P("a_hi", 90.0, "deg", DEG, "rad", A2 + " 'b = 90'", "bisection upper bracket", lo_open=True, hi=180.0),
+        P("wheel_mass_min", 0.14, "kg", 1, "kg", A2 + " 'for j = 14:1:34'"),
+        P("wheel_mass_max", 0.34, "kg", 1, "kg", A2 + " 'for j = 14:1:34'"),
+    ]
+
+
+def _make(name, description, *, kappa_lo, kappa_hi, kappa_src, V_feas, V_src, V_note):
+    ps = _common() + [
+        P("kappa", 8.0, "-", 1, "-", "seed 003, sec. 2.4 'gear ratio of between 7 and 10'",
+          "nominal design κ = 8 (inside the report's 7-10); CLI --gear", lo=0.5, hi=100.0),
+        P("kappa_min", kappa_lo, "-", 1, "-", kappa_src, lo_open=True),
+        P("kappa_max", kappa_hi, "-", 1, "-", kappa_src, lo_open=True),
+        P("V_feas", V_feas, "V", 1, "V", V_src, V_note, hi=100.0),
+        P("c_rr", 3.0, "-", 1, "-", "seed 003, appendix A2 'Ipa = ... + 3*mm*Rr^2 + 2*mm*l^2'",
+          "coefficient of mm·Rr² in Ipa; first principles give ½ for the perpendicular hoops (errata E003-01); "
+          "the sec. 2.2 equation image is not in the OCR text, so the text cannot be checked", hi=10.0),
+    ]
+    return ParamSet(name, ps, description=description)
+
+
+AS_RUN = _make("as-run", "appendix A2 listing values (the program the figures came from)",
+               kappa_lo=4, kappa_hi=10, kappa_src="seed 003, appendix A2 'for i = 4:1:10, kappa = i'",
+               V_feas=12.0, V_src="seed 003, appendix A2 'Vm = 12' (size of input step on motor)",
+               V_note="the listing's step input; Vmax = 24 is its saturation")
+PUBLISHED = _make("published", "values the report's text states where they differ from the listing",
+                  kappa_lo=1, kappa_hi=40, kappa_src="seed 003, sec. 2.4 'for a gear ratio from 1 to 40'",
+                  V_feas=24.0, V_src="seed 003, sec. 2.1 'full voltage (24V) is applied'", V_note="")
+PARAM_SETS = {"as-run": AS_RUN, "published": PUBLISHED}
+
+# First principles: the perpendicular wheel pair (hoops) turned about a diameter: ½·mm·Rr².
+C_PERP_FIRST_PRINCIPLES = 0.5
+
+
+def param_set(name: str) -> ParamSet:
+    try:
+        return PARAM_SETS[name]
+    except KeyError:
+        raise ParameterError("--params", name, "one of " + ", ".join(PARAM_SETS)) from None
+
+
+def motor_constant(p: ParamSet) -> float:
+    """Km = Ke = Kt [V·s/rad = N·m/A]: Vmax / no-load speed (appendix A2)."""
+    return p.si("Vmax") / p.si("rpm_noload")
+
+
+def constants(p: ParamSet = AS_RUN, **over) -> ref.Constants:
+    """The reference's plain SI constants from a ParamSet (``over``: SI overrides, e.g. kappa=7)."""
+    c = ref.Constants(l=p.si("l"), r=p.si("r"), mr=p.si("mr"), beta=p.si("beta"), mu=p.si("mu"), nu=p.si("nu"),
+                      me=p.si("me"), Rr=p.si("Rr"), mw=p.si("mw"), gamma=p.si("gamma"), tau=p.si("tau"),
+                      c_rr=p.si("c_rr"), c_perp=C_PERP_FIRST_PRINCIPLES, g=p.si("g"), kappa=p.si("kappa"),
+                      Km=motor_constant(p), R=p.si("Rm"), L=p.si("LmoverRm") * p.si("Rm"))
+    return dataclasses.replace(c, **over) if over else c
+
+
+# ----------------------------------------------------------------------------------------------
+# Model
+# ----------------------------------------------------------------------------------------------
+def build_spec(p: ParamSet = AS_RUN, *, kappa: float | None = None, mw: float | None = None,
+               c_rr: float | None = None, timestep: float = 5e-4, integrator: str = "euler",
+               scene: bool = False) -> mujoco.MjSpec:
+    """``models/pogo`` as an MjSpec with every parameter-dependent number rewritten from ``p``.
+
+    Args:
+        kappa, mw, c_rr: overrides (SI / dimensionless) of the set's gear, wheel mass, Ipa coefficient.
+        scene: load ``scene.xml`` (floor, stand, camera ``side``) instead of the bare robot.
+    The module body's inertia about y is c_rr·mm·Rr², so the compiled mass matrix reproduces the
+    report's Ipa exactly (rod-equation inertia = rod + me·l² + 2·mm·l² + c_rr·mm·Rr²).
+    """
+    c = constants(p)
+    kappa = c.kappa if kappa is None else check_finite_number("kappa", kappa, lo=0.0, lo_open=True, hi=100.0)
+    mw = c.mw if mw is None else check_finite_number("mw", mw, lo=0.0, lo_open=True, hi=5.0)
+    c_rr = c.c_rr if c_rr is None else check_finite_number("c_rr", c_rr, lo=0.0, hi=10.0)
+    spec = load_spec(SYSTEM, "scene.xml" if scene else "pogo.xml")
+    spec.option.timestep = float(timestep)
+    spec.option.integrator = integrator_by_name(integrator)
+    spec.option.gravity = [0.0, 0.0, -c.g]
+    l, mm, Rr = c.l, 2.0 * mw, c.Rr
+
+    rod = spec.body("rod")
+    rod.mass = c.mr
+    rod.ipos = [0.0, 0.0, c.beta * l]
+    iyy = c.mu * c.mr * l ** 2 + c.nu * c.mr * c.r ** 2
+    rod.inertia = [iyy, iyy, max(c.nu * c.mr * c.r ** 2, 1e-9)]
+    spec.geom("rod_bar").pos = [0.0, 0.0, l / 2]
+    spec.geom("rod_bar").size = [c.r / 2, 0.01, l / 2]
+    spec.site("imu").pos = [0.0, 0.0, p.si("acc") * l]
+
+    module = spec.body("module")
+    module.pos = [0.0, 0.0, c.gamma * l]
+    module.mass = c.me + mm                                   # me + perpendicular wheel pair
+    i_mod = c_rr * mm * Rr ** 2
+    module.inertia = [max(i_mod, 1e-9)] * 3                   # only y matters; x, z keep it physical
+
+    wheel = spec.body("wheel")
+    wheel.mass = mm
+    wheel.inertia = [0.5 * mm * Rr ** 2, c.tau * mm * Rr ** 2, 0.5 * mm * Rr ** 2]
+    for gname in ("wheel_front", "wheel_back"):
+        spec.geom(gname).size = [Rr, 0.004, 0]
+    for gname in ("perp_wheel_left", "perp_wheel_right"):
+        spec.geom(gname).size = [Rr, 0.004, 0]
+
+    act = spec.actuator("motor")
+    act.set_to_dcmotor(motorconst=[c.Km, c.Km], resistance=c.R, inductance=[c.L, 0.0])
+    act.gear[0] = kappa
+    act.ctrllimited = 1
+    act.ctrlrange = [-p.si("Vmax"), p.si("Vmax")]
+    return spec
+
+
+def build(p: ParamSet = AS_RUN, **kw) -> mujoco.MjModel:
+    """Compiled model (see :func:`build_spec` for the keywords)."""
+    return compile_spec(build_spec(p, **kw))
+
+
+def _ids(model):
+    foot = model.joint("foot")
+    wheel = model.joint("wheel_spin")
+    return int(foot.qposadr[0]), int(wheel.qposadr[0]), int(foot.dofadr[0]), int(wheel.dofadr[0])
+
+
+def set_state(model, data, x) -> None:
+    """Write x = (α1, α2, α̇1, α̇2, i) into ``data`` (current via the dcmotor activation)."""
+    qa, qw, da, dw = _ids(model)
+    mujoco.mj_resetData(model, data)
+    data.qpos[qa], data.qpos[qw], data.qvel[da], data.qvel[dw] = x[0], x[1], x[2], x[3]
+    data.act[model.actuator("motor").actadr[0]] = x[4]
+    mujoco.mj_forward(model, data)
+
+
+def state_signals(model) -> dict:
+    qa, qw, da, dw = _ids(model)
+    aadr = int(model.actuator("motor").actadr[0])
+    iid = int(model.actuator("motor").id)
+    return {"x": Signal(lambda m, d: np.array([d.qpos[qa], d.qpos[qw], d.qvel[da], d.qvel[dw], d.act[aadr]]),
+                        "rad, rad, rad/s, rad/s, A"),
+            "V": Signal(lambda m, d: d.ctrl[iid], "V")}
+
+
+class ConstantVoltage:
+    """Open loop: the same terminal voltage every step (0 V = terminals shorted)."""
+
+    def __init__(self, model, volts: float):
+        self.drive = DCMotorDrive(model, ["motor"])
+        self.u = np.array([float(volts)])
+
+    def reset(self, model, data) -> None:
+        self.drive.apply(data, self.u)
+
+    def __call__(self, model, data) -> None:
+        self.drive.apply(data, self.u)
+
+
+def mj_run(model, x0, *, duration: float, controller=None, volts: float = 0.0, record_every: int = 1):
+    """Simulate from x0 and return the :class:`~mjarm.sim.Trace` (signals ``x`` (k, 5) and ``V``)."""
+    data = mujoco.MjData(model)
+    set_state(model, data, x0)
+    ctl = controller if controller is not None else ConstantVoltage(model, volts)
+    return simulate(model, data, ctl, duration=duration, signals=state_signals(model),
+                    record_every=record_every, system=SYSTEM)
+
+
+# ----------------------------------------------------------------------------------------------
+# Batched MuJoCo runs (feasibility map): mujoco.rollout over one model per (κ, mw)
+# ----------------------------------------------------------------------------------------------
+class GridRollout:
+    """One compiled model per grid configuration; open-loop constant-voltage rollouts in C threads.
+
+    Fast path: the models are compiled without sensors and with the (empty) constraint stage
+    disabled, which changes no dynamics (there are no contacts or constraints); the tests check it
+    against a plain ``mj_step`` loop for exact equality.  Runs are advanced in chunks of
+    ``chunk_s`` and a run stops once it is decided (α1 ≤ 0: reached upright; α1 ≥ 90°: fell).
+    """
+
+    def __init__(self, p: ParamSet, kappas, mws, *, timestep: float = 5e-4, nthread: int = 2,
+                 chunk_s: float = 0.25):
+        from mujoco import rollout
+        self.kappas = np.asarray(kappas, float)
+        self.mws = np.asarray(mws, float)
+        K, MW = np.meshgrid(self.kappas, self.mws, indexing="ij")
+        self.K, self.MW = K, MW
+        base = fast_spec(p, timestep=timestep)
+        self.models = [compile_spec(_respec(base, p, kappa=k, mw=m)) for k, m in zip(K.ravel(), MW.ravel())]
+        for m in self.models:
+            m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        m0 = self.models[0]
+        self.qa = _ids(m0)[0]
+        self.nstate = mujoco.mj_stateSize(m0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.datas = [mujoco.MjData(m0) for _ in range(nthread)]
+        self._rollout = rollout.Rollout(nthread=nthread)
+        d = mujoco.MjData(m0)
+        s0 = np.zeros(self.nstate)
+        mujoco.mj_getState(m0, d, s0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self._state0 = np.tile(s0, (len(self.models), 1))
+        self._qcol = 1 + self.qa                      # FULLPHYSICS = (time, qpos, qvel, act, ...)
+        self.h = timestep
+        self.chunk = max(1, int(round(chunk_s / timestep)))
+        self.steps = 0                                # physics steps taken (for the cost report)
+
+    def close(self) -> None:
+        self._rollout.close()
+
+    def min_angle(self, a0_rad, *, volts: float, duration: float, stop_above: float = math.pi / 2):
+        """min α1 over each run from rest at a0 (one per grid point, ``K.ravel()`` order).
+
+        Samples after the first α1 ≥ ``stop_above`` (a fall) are ignored, so a rod that goes over
+        and swings back cannot count as recovered (the reference applies the same rule).
+        """
+        n = len(self.models)
+        state = self._state0.copy()
+        a0 = np.broadcast_to(np.asarray(a0_rad, float).ravel(), (n,))
+        state[:, self._qcol] = a0
+        ymin = a0.copy()
+        live = np.ones(n, bool)
+        nstep_total = int(round(duration / self.h))
+        done = 0
+        while done < nstep_total and live.any():
+            k = min(self.chunk, nstep_total - done)
+            idx = np.flatnonzero(live)
+            ctrl = np.full((len(idx), 1, 1), float(volts))
+            st, _ = self._rollout.rollout([self.models[i] for i in idx], self.datas, state[idx], ctrl, nstep=k)
+            self.steps += len(idx) * k
+            a1 = st[:, :, self._qcol]
+            fell = np.maximum.accumulate(a1 >= stop_above, axis=1)
+            ymin[idx] = np.minimum(ymin[idx], np.where(fell, np.inf, a1).min(axis=1))
+            state[idx] = st[:, -1, :]
+            live[idx] = (ymin[idx] > 0.0) & ~fell[:, -1]
+            done += k
+        return ymin
+
+
+def fast_spec(p: ParamSet = AS_RUN, **kw) -> mujoco.MjSpec:
+    """:func:`build_spec` without sensors (identical dynamics; used for batched rollouts)."""
+    spec = build_spec(p, **kw)
+    for s in list(spec.sensors):
+        spec.delete(s)
+    return spec
+
+
+def _respec(spec, p, *, kappa, mw):
+    """Apply the grid point's κ and mw to a spec built by :func:`build_spec` (same edits)."""
+    c = constants(p)
+    mm, Rr = 2.0 * mw, c.Rr
+    spec.body("module").mass = c.me + mm
+    spec.body("module").inertia = [max(c.c_rr * mm * Rr ** 2, 1e-9)] * 3
+    spec.body("wheel").mass = mm
+    spec.body("wheel").inertia = [0.5 * mm * Rr ** 2, c.tau * mm * Rr ** 2, 0.5 * mm * Rr ** 2]
+    spec.actuator("motor").gear[0] = float(kappa)
+    return spec
+# ----------------------------------------------------------------------------------------------
+# Feasibility map (sec. 2.4, figs 7-8, appendix A2)
+# ----------------------------------------------------------------------------------------------
+FEAS_DURATION = 2.0     # s; the Simulink stop time is not printed.  Runs are decided (upright or
+                        # past 90°) well inside 2 s; the test doubles it and gets the same map.
+
+
+def grid_axes(p: ParamSet):
+    """κ = kappa_min..kappa_max step 1 and mw = wheel_mass_min..max step 0.01 kg (appendix A2 loops)."""
+    kap = np.arange(round(p.v("kappa_min")), round(p.v("kappa_max")) + 1, 1.0)
+    mws = np.round(np.arange(round(p.v("wheel_mass_min") * 100), round(p.v("wheel_mass_max") * 100) + 1) / 100, 2)
+    return kap, mws
+
+
+def inertia_ratio(p: ParamSet, mw):
+    """X(j) = Imc/Ipa of appendix A2 for wheel mass mw (array ok)."""
+    mw = np.asarray(mw, float)
+    c = constants(p)
+    mm = 2 * mw
+    Ipa = ((c.beta ** 2 + c.mu) * c.mr * c.l ** 2 + c.nu * c.mr * c.r ** 2 + c.me * c.l ** 2
+           + c.c_rr * mm * c.Rr ** 2 + 2 * mm * c.l ** 2)
+    return c.tau * mm * c.Rr ** 2 / Ipa
+
+
+def _reference_reaches(p: ParamSet, K, MW, volts, duration, h=5e-4):
+    c = constants(p)
+    mm = 2 * MW.ravel()
+    Ipa = ((c.beta ** 2 + c.mu) * c.mr * c.l ** 2 + c.nu * c.mr * c.r ** 2 + c.me * c.l ** 2
+           + c.c_rr * mm * c.Rr ** 2 + 2 * mm * c.l ** 2)
+    mp = c.mr * c.beta + c.gamma * (mm + 2 * MW.ravel() + c.me)
+    kw = dict(Ipa=Ipa, mpgl=mp * c.g * c.l, Imc=c.tau * mm * c.Rr ** 2, kt=K.ravel() * c.Km, R=c.R, L=c.L,
+              volts=volts, duration=duration, h=h, stop_above=math.pi / 2)
+    return lambda a0_deg: ref.batch_rk4(np.radians(a0_deg), **kw) <= 0.0
+
+
+def feasibility_map(p: ParamSet = AS_RUN, *, volts: float | None = None, engine: str = "mujoco",
+                    accuracy_deg: float | None = None, fine_deg: float | None = 0.01,
+                    duration: float = FEAS_DURATION, kappas=None, mws=None, grid: GridRollout | None = None) -> dict:
+    """Largest initial angle that reaches upright under full voltage, per (κ, mw).
+
+    The appendix A2 bisection (a = 0, b = 90°, stop when |b − a| < accuracy, result a) and, when
+    ``fine_deg`` is given, the same bisection continued inside the final bracket to ``fine_deg``.
+    ``engine``: "mujoco" (batched rollouts) or "reference" (vectorised RK4 of the report's equations).
+    Returns arrays of shape (nκ, nmw) in degrees and the argmax summary.
+    """
+    kap, mw_axis = grid_axes(p)
+    kap = kap if kappas is None else np.asarray(kappas, float)
+    mw_axis = mw_axis if mws is None else np.asarray(mws, float)
+    K, MW = np.meshgrid(kap, mw_axis, indexing="ij")
+    V = p.si("V_feas") if volts is None else float(volts)
+    acc = p.v("accuracy") if accuracy_deg is None else accuracy_deg
+    t0 = time.perf_counter()
+    own = None
+    if engine == "mujoco":
+        own = grid if grid is not None else GridRollout(p, kap, mw_axis)
+        reaches = lambda a0: own.min_angle(np.radians(a0), volts=V, duration=duration) <= 0.0  # noqa: E731
+    elif engine == "reference":
+        reaches = _reference_reaches(p, K, MW, V, duration)
+    else:
+        raise ParameterError("engine", engine, "'mujoco' or 'reference'")
+    n = K.size
+    a, nsim = ref.bisect_max_angle(reaches, np.zeros(n), np.full(n, p.v("a_hi")), acc)
+    out = {"kappa": kap, "mw": mw_axis, "ratio": inertia_ratio(p, mw_axis), "volts": V, "accuracy_deg": acc,
+           "engine": engine, "max_angle_deg": a.reshape(K.shape), "simulations": nsim}
+    if fine_deg:
+        step = p.v("a_hi") / 2 ** nsim                # the final bracket width of the coarse search
+        b = np.where(a > 0, a + step, step)
+        af, nf = ref.bisect_max_angle(reaches, a, b, fine_deg)
+        out["fine_angle_deg"] = af.reshape(K.shape)
+        out["fine_deg"] = fine_deg
+        out["simulations"] += nf
+    out["runtime_s"] = time.perf_counter() - t0
+    if own is not None:
+        out["physics_steps"] = own.steps
+        if grid is None:
+            own.close()
+    for key in ("max_angle_deg", "fine_angle_deg"):
+        if key in out:
+            A = out[key]
+            i, j = np.unravel_index(int(np.argmax(A)), A.shape)
+            out[key.replace("_deg", "") + "_best"] = {"angle_deg": float(A[i, j]), "kappa": float(kap[i]),
+                                                       "mw": float(mw_axis[j]), "ratio": float(out["ratio"][j])}
+    return out
+
+
+def plot_feasibility(fm: dict, out_dir: Path, stem: str) -> list[Path]:
+    """Figs 7-8: the surface over (inertia ratio, gear ratio) and its two side views."""
+    from .. import plots
+    A = fm.get("fine_angle_deg", fm["max_angle_deg"])
+    R, K = np.meshgrid(fm["ratio"], fm["kappa"])
+    paths = []
+    fig = plots.plt.figure(figsize=(7.0, 5.0))
+    ax = fig.add_subplot(111, projection="3d")
+    ax.plot_surface(R, K, A, cmap="viridis", edgecolor="k", linewidth=0.2)
+    ax.set_xlabel("inertia ratio Imc/Ipa [-]")
+    ax.set_ylabel("gear ratio κ [-]")
+    ax.set_zlabel("max angle to upright [deg]")
+    ax.set_title(f"max initial angle, {fm['volts']:g} V ({fm['engine']}; cf. seed 003 fig. 7)", fontsize=9)
+    paths.append(plots.save(fig, out_dir / f"{stem}_surface.png"))
+    fig, axes = plots.new_figure(1, 2, figsize=(9.0, 3.6),
+                                 title=f"side views of the surface, {fm['volts']:g} V (cf. seed 003 figs 7-8)")
+    for k in range(len(fm["kappa"])):
+        axes[0, 0].plot(fm["ratio"], A[k], marker=".", label=f"κ = {fm['kappa'][k]:g}")
+    axes[0, 0].set_xlabel("inertia ratio Imc/Ipa [-]")
+    axes[0, 0].set_ylabel("max angle [deg]")
+    axes[0, 0].legend(ncol=2)
+    for j in range(0, len(fm["mw"]), 4):
+        axes[0, 1].plot(fm["kappa"], A[:, j], marker=".", label=f"mw = {fm['mw'][j]:.2f} kg")
+    axes[0, 1].set_xlabel("gear ratio κ [-]")
+    axes[0, 1].set_ylabel("max angle [deg]")
+    axes[0, 1].legend()
+    paths.append(plots.save(fig, out_dir / f"{stem}_sides.png"))
+    return paths
+
+
+# ----------------------------------------------------------------------------------------------
+# Free swing (sec. 3, figs 10-12, appendix C)
+# ----------------------------------------------------------------------------------------------
+def free_swing(p: ParamSet = AS_RUN, *, kappa=None, mw=None, integrator="euler", timestep=5e-4,
+               duration=None) -> dict:
+    """0 V (shorted) swing from a0_swing; frequency by the appendix-C DFT and by zero crossings."""
+    Fs, L = p.v("Fs"), int(p.v("L_dft"))
+    duration = (L - 1) / Fs if duration is None else duration
+    m = build(p, kappa=kappa, mw=mw, timestep=timestep, integrator=integrator)
+    x0 = [p.si("a0_swing"), 0.0, 0.0, 0.0, 0.0]
+    every = int(round(1.0 / (Fs * timestep)))
+    tr = mj_run(m, x0, duration=duration, volts=0.0, record_every=1)
+    a_deg = np.degrees(tr["x"][:, 0])
+    f, amp, f_dft = ref.report_dft(a_deg[::every], Fs=Fs, L=L)
+    f_cross, ncross = ref.crossing_frequency(tr.t, tr["x"][:, 0], math.pi)
+    return {"t": tr.t, "x": tr["x"], "f": f, "amp": amp, "f_dft": f_dft, "f_cross": f_cross,
+            "n_crossings": ncross, "every": every, "model": m}
+
+
+def linear_hanging_frequency(c: ref.Constants) -> float:
+    """Damped frequency [Hz] of the oscillatory pair of the linear model about hanging."""
+    A, _ = ref.linear_model(c, about="hanging")
+    ev = np.linalg.eigvals(A)
+    return float(np.max(np.abs(ev.imag)) / (2 * math.pi))
