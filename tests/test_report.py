@@ -1,0 +1,230 @@
+"""The reproduction report (``mjarm reproduce``) on small fake experiments.
+
+The fakes are module-level functions (so the worker processes can unpickle them by name) registered
+under the test-only system ``zz_fake_report`` by a fixture that removes them again; the real systems
+are loaded too (``reproduce`` always loads them) but filtered out with ``only``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mjarm import registry, report
+from mjarm.errors import ParameterError
+from mjarm.results import Comparison, ExperimentResult
+
+SYS = "zz_fake_report"
+ERRATUM = "E-FAKE-01"
+_CALLS = {"n": 0}   # per-process state: leaks into the result if a worker process were reused
+
+
+def _figure(ctx, name):
+    from mjarm import plots
+    fig, ax = plots.new_figure()
+    ax[0, 0].plot([0, 1], [0, 1], label="C")
+    ax[0, 0].set_xlabel("time [s]")
+    ax[0, 0].set_ylabel("angle [rad]")
+    return plots.save(fig, ctx.out_dir / f"{name}.png")
+
+
+def fake_ok(ctx):
+    """Two matches (point and band), one explained, one mismatch; a figure."""
+    _CALLS["n"] += 1
+    r = ExperimentResult(f"{SYS}.ok", SYS, "Fake study", "Fig. 9.9")
+    noise = float(np.random.rand())            # unseeded on purpose: the runner reseeds every experiment
+    r.add(Comparison(f"{SYS}.ok.point", "seed 999 (Fake 2000)", "Table 1", "settling time", "s",
+                     1.0, 1.0 + 1e-3 * noise, value_text_params=1.01, rtol=0.01))
+    r.add(Comparison(f"{SYS}.ok.band", "seed 999 (Fake 2000)", "Fig. 2", "overshoot", "%", [4.0, 6.0], 5.0))
+    r.add(Comparison(f"{SYS}.ok.explained", "seed 999 (Fake 2000)", "Table 2", "peak current", "A",
+                     2.0, 3.0, rtol=0.05, errata=ERRATUM, note="see erratum"))
+    r.add(Comparison(f"{SYS}.ok.mismatch", "seed 999 (Fake 2000)", "Table 3", "force", "N",
+                     10.0, 12.0 + 0 * _CALLS["n"], value_text_params=11.0, rtol=0.02))
+    r.figure(_figure(ctx, "ok"), "Reproduces Fig. 9.9 of seed 999: a straight line")
+    r.crossval["inertia"] = {"max_error": 1e-12 * (1 + noise), "tolerance": 1e-9, "unit": "kg m^2"}
+    r.metrics["calls_in_this_process"] = _CALLS["n"]
+    return r
+
+
+def fake_quick(ctx):
+    _CALLS["n"] += 1
+    r = ExperimentResult(f"{SYS}.quick", SYS, "Fake quick study", "Fig. 9.10")
+    r.add(Comparison(f"{SYS}.quick.gain", "seed 999 (Fake 2000)", "eq. 3", "gain", "V/rad", 2.0, 2.0, atol=1e-9))
+    r.crossval["inertia"] = {"max_error": 5e-12, "tolerance": 1e-9, "unit": "kg m^2"}
+    r.metrics["calls_in_this_process"] = _CALLS["n"]
+    r.metrics["random"] = float(np.random.rand())
+    return r
+
+
+def fake_crash(ctx):
+    raise RuntimeError("boom from the fake experiment")
+
+
+def fake_dies(ctx):
+    os._exit(3)          # the worker process dies without a Python exception
+
+
+FAKES = {"ok": (fake_ok, False), "quick": (fake_quick, True), "crash": (fake_crash, False),
+         "dies": (fake_dies, False)}
+
+
+@pytest.fixture
+def fakes(tmp_path, monkeypatch):
+    """Register the fake experiments (and a fake errata dir); unregister afterwards."""
+    errata = tmp_path / "errata"
+    errata.mkdir()
+    (errata / "zz_fake.md").write_text(f"# Fake errata\n\n## {ERRATUM}: the peak current\n\nThe source "
+                                       "prints **2 A**; the listing gives `3 A`.\n\n- one\n- two\n")
+    monkeypatch.setenv("MJARM_ERRATA", str(errata))
+    for name, (func, quick) in FAKES.items():
+        registry.experiment(SYS, name, title=f"fake {name}", reproduces=f"Fig. 9.{len(name)}",
+                            source="seed 999 (Fake 2000)", quick=quick, cost_s=0.1)(func)
+    yield
+    for name in FAKES:
+        registry.EXPERIMENTS.pop(f"{SYS}.{name}", None)
+
+
+def _run(out, **kw):
+    kw.setdefault("jobs", 1)
+    return report.reproduce(out, progress=False, browser=False, **kw)
+
+
+def test_results_json_schema_and_counts(fakes, tmp_path):
+    out = tmp_path / "rep"
+    doc = _run(out, only=f"{SYS}.ok,{SYS}.quick")
+    on_disk = json.loads((out / "results.json").read_text())
+    assert on_disk == json.loads(json.dumps(doc))                  # the file is what was returned
+    assert on_disk["schema"] == report.SCHEMA
+    ids = [e["id"] for e in on_disk["results"]]
+    assert ids == [f"{SYS}.ok.point", f"{SYS}.ok.band", f"{SYS}.ok.explained", f"{SYS}.ok.mismatch",
+                   f"{SYS}.quick.gain"]
+    for e in on_disk["results"]:
+        assert tuple(e) == report.ENTRY_KEYS
+        assert e["status"] in report.STATUSES
+    s = on_disk["summary"]
+    assert s["counts"] == {"match": 3, "explained": 1, "mismatch": 1}
+    assert s["total"] == 5 and s["crashed"] == []
+    assert set(s["runtime_s"]) == {f"{SYS}.ok", f"{SYS}.quick"}
+    assert all(t > 0 for t in s["runtime_s"].values())
+    import mujoco
+    assert s["versions"]["mujoco"] == mujoco.__version__ and s["versions"]["numpy"] == np.__version__
+    assert s["versions"]["mjarm"]
+    assert s["problems"] == []                                      # the erratum was found, files exist
+    by_id = {e["id"]: e for e in on_disk["results"]}
+    assert by_id[f"{SYS}.ok.explained"]["errata"] == ERRATUM
+    assert by_id[f"{SYS}.ok.band"]["source_value"] == [4.0, 6.0]
+    assert by_id[f"{SYS}.ok.mismatch"]["tolerance"] == "rtol 0.02"
+    # figures: relative to the report, under <out>/<system>/, existing
+    rec = next(r for r in on_disk["experiments"] if r["experiment"] == f"{SYS}.ok")
+    assert rec["figures"][0]["path"] == f"{SYS}/ok.png" and (out / SYS / "ok.png").is_file()
+    assert on_disk["crossval"][SYS]["inertia"]["experiment"] == f"{SYS}.quick"     # the larger of the two
+    assert on_disk["crossval"][SYS]["inertia"]["within"] is True
+    # the pages: table columns, the miss of the mismatch, the erratum anchor and the link to it
+    md = (out / "report.md").read_text()
+    page = (out / "index.html").read_text()
+    assert "+2 N (+20.00%)" in md and "+2 N (+20.00%)" in page                 # Comparison.miss()
+    assert "+1 N (+10.00%)" in md                                              # ... with the text params
+    assert f'id="{ERRATUM}"' in page and f'href="#{ERRATUM}"' in page
+    assert f'<a id="{ERRATUM}"></a>' in md
+    assert "<th>mjarm (as-run params)</th><th>mjarm (text params)</th>" in page
+    assert 'src="zz_fake_report/ok.png"' in page
+    assert "Reproduces Fig. 9.9 of seed 999" in page
+    assert "<strong>2 A</strong>" in page                                      # errata markdown rendered
+
+
+def test_crash_gives_nonzero_exit_naming_the_experiment(fakes, tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    report.add_arguments(parser)
+    args = parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.*", "--jobs", "2", "--no-video"])
+    assert args.video is False and args.jobs == 2
+    assert report.main(args) == 1
+    err = capsys.readouterr().err
+    assert f"crashed: {SYS}.crash: RuntimeError: boom from the fake experiment" in err
+    assert f"crashed: {SYS}.dies: worker process died" in err
+    doc = json.loads((tmp_path / "rep" / "results.json").read_text())
+    assert {c["experiment"] for c in doc["summary"]["crashed"]} == {f"{SYS}.crash", f"{SYS}.dies"}
+    # the others still ran and are reported
+    assert doc["summary"]["counts"] == {"match": 3, "explained": 1, "mismatch": 1}
+    assert "boom from the fake experiment" in (tmp_path / "rep" / "index.html").read_text()
+
+
+def test_mismatches_alone_exit_zero(fakes, tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    report.add_arguments(parser)
+    args = parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.ok"])
+    assert report.main(args) == 0
+    out = capsys.readouterr().out
+    assert "1 mismatch" in out and "total time" in out
+
+
+def test_deterministic_regardless_of_jobs(fakes, tmp_path):
+    sel = f"{SYS}.ok,{SYS}.quick"
+
+    def strip(doc):
+        exps = [{k: v for k, v in r.items() if k not in ("runtime_s", "log")} for r in doc["experiments"]]
+        return doc["results"], exps, doc["crossval"], doc["summary"]["counts"]
+
+    a = _run(tmp_path / "a", only=sel, jobs=1)
+    b = _run(tmp_path / "b", only=sel, jobs=2)
+    assert strip(a) == strip(b)
+    # every experiment ran in a fresh process, with the global RNG reseeded
+    for r in a["experiments"]:
+        assert r["metrics"]["calls_in_this_process"] == 1
+
+
+def test_only_and_quick_select(fakes, tmp_path):
+    exps = list(registry.EXPERIMENTS.values())
+    assert [e.id for e in report.select(exps, only=f"{SYS}.ok")] == [f"{SYS}.ok"]
+    assert [e.id for e in report.select(exps, only=f"{SYS}.c*,{SYS}.d*")] == [f"{SYS}.crash", f"{SYS}.dies"]
+    assert [e.id for e in report.select(exps, quick=True, only=f"{SYS}.*")] == [f"{SYS}.quick"]
+    doc = _run(tmp_path / "rep", only=f"{SYS}.quick")
+    assert [r["experiment"] for r in doc["experiments"]] == [f"{SYS}.quick"]
+    assert [e["id"] for e in doc["results"]] == [f"{SYS}.quick.gain"]
+    with pytest.raises(ParameterError, match="only"):
+        _run(tmp_path / "none", only="no_such_system.*")
+
+
+def test_only_matching_nothing_is_exit_2(fakes, tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    report.add_arguments(parser)
+    assert report.main(parser.parse_args(["--out", str(tmp_path), "--only", "nothing.here"])) == 2
+    assert "nothing.here" in capsys.readouterr().err
+
+
+def test_dangling_errata_reference_is_reported(fakes, tmp_path, monkeypatch):
+    empty = tmp_path / "no_errata"
+    empty.mkdir()
+    monkeypatch.setenv("MJARM_ERRATA", str(empty))
+    doc = _run(tmp_path / "rep", only=f"{SYS}.ok")
+    assert any(ERRATUM in p and "no docs/errata" in p for p in doc["summary"]["problems"])
+
+
+def test_markdown_converter():
+    text = ("# Title\n\n## E000-R03: a wrong gain\n\nText with `a<b` and **bold** and [link](x.html).\n\n"
+            "| a | b |\n|---|---|\n| 1 | 2 |\n\n1. first\n2. second\n\n```\ncode <x>\n```\n")
+    h = report.md_to_html(text, heading_shift=2, anchor=report._errata_anchor, id_prefix="p-")
+    assert '<h3 id="p-title">Title</h3>' in h
+    assert '<h4 id="E000-R03">E000-R03: a wrong gain</h4>' in h
+    assert "<code>a&lt;b</code>" in h and "<strong>bold</strong>" in h and '<a href="x.html">link</a>' in h
+    assert "<table><thead><tr><th>a</th><th>b</th></tr></thead><tbody><tr><td>1</td><td>2</td></tr>" in h
+    assert "<ol><li>first</li><li>second</li></ol>" in h
+    assert "<pre><code>code &lt;x&gt;</code></pre>" in h
+
+
+def test_load_errata_ids(tmp_path):
+    (tmp_path / "a.md").write_text("# A\n\n## E001-R01: first\n\n## Not an id heading\n\n## E001-R02: second\n")
+    docs = report.load_errata(tmp_path)
+    assert docs[0]["ids"] == {"E001-R01": "first", "E001-R02": "second"}
+
+
+def test_real_errata_files_parse():
+    """Every docs/errata/*.md in the checkout has at least one ``## <ID>: title`` entry."""
+    d = report.errata_dir()
+    files = sorted(Path(d).glob("*.md")) if d is not None and Path(d).is_dir() else []
+    for doc in report.load_errata(d):
+        assert doc["ids"], f"docs/errata/{doc['file']} has no '## <ID>: title' heading"
+    assert len(report.load_errata(d)) == len(files)
