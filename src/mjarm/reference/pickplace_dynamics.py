@@ -87,6 +87,26 @@ def _lambdified():
             sp.lambdify(args, s["G"], "numpy", cse=True))
 
 
+@functools.lru_cache(maxsize=None)
+def _lambdified_mcg():
+    s = symbolic()
+    args = (*s["q"], *s["qd"], *[s["p"][n] for n in PARAMS])
+    return sp.lambdify(args, (s["M"], s["C"], s["G"]), "numpy", cse=True)
+
+
+@functools.lru_cache(maxsize=None)
+def _lambdified_regressor():
+    s = symbolic()
+    qrd = sp.symbols("qr1d qr2d qr3d", real=True)
+    qrdd = sp.symbols("qr1dd qr2dd qr3dd", real=True)
+    tau = s["M"] * sp.Matrix(qrdd) + s["C"] * sp.Matrix(qrd) + s["G"]
+    a = [s["p"][n] for n in ADAPTIVE]
+    Y = tau.jacobian(sp.Matrix(a))
+    y0 = tau.subs({ai: 0 for ai in a})
+    args = (*s["q"], *s["qd"], *qrd, *qrdd, *[s["p"][n] for n in PARAMS])
+    return sp.lambdify(args, (y0, Y), "numpy", cse=True)
+
+
 class ArmDynamics:
     """Numeric M(q), C(q, q̇), G(q) for one parameter set (lambdified from :func:`symbolic`).
 
@@ -101,6 +121,8 @@ class ArmDynamics:
         self.params = {n: float(params[n]) for n in PARAMS}
         self._pv = tuple(self.params[n] for n in PARAMS)
         self._M, self._C, self._G = _lambdified()
+        self._MCG = None
+        self._Y = None
 
     def with_params(self, **changes) -> "ArmDynamics":
         return ArmDynamics({**self.params, **changes})
@@ -124,6 +146,20 @@ class ArmDynamics:
     def qdd(self, q, qd, tau) -> np.ndarray:
         """Forward dynamics q̈ = M⁻¹(τ − C q̇ − G) [rad/s²]."""
         return np.linalg.solve(self.M(q), np.asarray(tau, float) - self.bias(q, qd))
+
+    def mcg(self, q, qd):
+        """(M, C, G) in one lambdified call (the controllers' fast path; equals M(), C(), G())."""
+        if self._MCG is None:
+            self._MCG = _lambdified_mcg()
+        M, C, G = self._MCG(*q, *qd, *self._pv)
+        return np.asarray(M, float), np.asarray(C, float), np.asarray(G, float).reshape(3)
+
+    def regressor_fast(self, q, qd, qrd, qrdd) -> tuple[np.ndarray, np.ndarray]:
+        """Same as :meth:`regressor`, from the symbolic Jacobian ∂τ_r/∂a (one lambdified call)."""
+        if self._Y is None:
+            self._Y = _lambdified_regressor()
+        y0, Y = self._Y(*q, *qd, *qrd, *qrdd, *self._pv)
+        return np.asarray(y0, float).reshape(3), np.asarray(Y, float)
 
     def regressor(self, q, qd, qrd, qrdd) -> tuple[np.ndarray, np.ndarray]:
         """Slotine-Li split M q̈_r + C q̇_r + G = Y0 + Y·a, a = (m3, Ixx3, Iyy3, Izz3) (eq. 80).

@@ -1,0 +1,793 @@
+"""The 3-DOF pick-and-place arm of seed 001 ("Modelling, Analysis and Control of a Robotic Manipulator").
+
+One module owns the system: its parameters (with provenance), the MjSpec builder of
+``models/pickplace_arm``, the five controllers of section 8 (and the textbook laws where the printed
+law is not the law its name says), the metrics, the experiments and the CLI handler.
+
+Equation of motion (section 6.5, eq. 56, with the corrections of docs/errata/pickplace.md)::
+
+    M(q) q̈ + C(q, q̇) q̇ + G(q) = τ,   q = (θ, α, β) [rad], τ [N·m]
+
+The plant is MuJoCo (``models/pickplace_arm``, driven by :class:`mjarm.actuators.TorqueDrive`); the
+controllers' internal model is the independent sympy derivation
+:class:`mjarm.reference.pickplace_dynamics.ArmDynamics` (equal to MuJoCo to ~1e-14, tested).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..actuators import TorqueDrive
+from ..errors import ParameterError, check_finite_number
+from ..models import compile_spec, load_spec
+from ..params import P, ParamSet
+from ..reference import pickplace as ref
+from ..reference.pickplace_dynamics import ADAPTIVE, ArmDynamics, composite_link3
+from ..registry import ExperimentContext, System, experiment, register_system
+from ..results import Comparison, ExperimentResult
+from ..sim import Signal, simulate
+
+SYSTEM = "pickplace"
+SOURCE = "seed 001 (Modelling, Analysis and Control of a Robotic Manipulator, 3-DOF pick-and-place)"
+MODEL = "pickplace_arm"
+JOINTS = ("theta", "alpha", "beta")
+ACTUATORS = ("tau_theta", "tau_alpha", "tau_beta")
+ERRATA = "docs/errata/pickplace.md"
+
+# ----------------------------------------------------------------------------------------------
+# Parameters (SI as printed; the source is in SI)
+# ----------------------------------------------------------------------------------------------
+_S3 = "seed 001, section 3"
+PHYSICAL = ParamSet("source", [
+    P("d1", 1.0, "m", 1.0, "m", "seed 001, Table 1 (symbol only); value from Table 6 z column",
+      "not printed; d1 = 1 m is the only value that makes Table 6's z equal the FK of Table 4's angles "
+      "(least squares 0.99998 m from the 4-decimal table), and section 3 gives every link 1 m", lo_open=True),
+    P("a2", 1.0, "m", 1.0, "m", _S3 + " (links of length 1 m)", lo_open=True),
+    P("a3", 1.0, "m", 1.0, "m", _S3 + " (links of length 1 m)", lo_open=True),
+    P("m1", 110.0, "kg", 1.0, "kg", _S3, lo_open=True),
+    P("m2", 100.0, "kg", 1.0, "kg", _S3, lo_open=True),
+    P("m3", 125.0, "kg", 1.0, "kg", _S3, "link 3 alone; the carton is the separate payload below", lo_open=True),
+    P("payload", 30.0, "kg", 1.0, "kg", _S3 + " (30 ± 0.01 kg); section 7 (carton 1 × 0.5 × 1 m, 30 kg)",
+      "lumped at the gripper point (origin of F3), the source's 'payload part of link 3' (section 8.3)",
+      hi=500.0),
+    P("b", 0.5, "m", 1.0, "m", _S3 + " (COM at mid-link: 0.5 m)", "COM distance of link 2 ('b', section 6)"),
+    P("lc3", 0.5, "m", 1.0, "m", _S3 + " (COM at mid-link)", "COM distance of link 3 alone (the source's 'g')"),
+    P("r_link", 0.1, "m", 1.0, "m", "mjarm choice (the source gives no link inertias)",
+      "links as uniform solid cylinders of radius 0.1 m: uniform ('weight evenly distributed', section 3); "
+      "110/100/125 kg in π·0.1²·1 m is 3500/3180/3980 kg/m³, between aluminium and steel", lo_open=True),
+    P("carton_x", 1.0, "m", 1.0, "m", "seed 001, section 7 (1 m)", "along the arm plane, horizontal at pick"),
+    P("carton_y", 1.0, "m", 1.0, "m", "seed 001, section 7.1 (height 1 m)", "vertical at the pick pose"),
+    P("carton_z", 0.5, "m", 1.0, "m", "seed 001, section 7 (0.5 m)", "along the joint axes"),
+    P("g0", 9.81, "m/s²", 1.0, "m/s²", "seed 001, eqs. 47-50 (9.81)"),
+], description="physical parameters, seed 001 sections 3 and 7")
+
+WRONG_MODEL = ParamSet("wrong-model", [
+    P("m3", 180.0, "kg", 1.0, "kg", "seed 001, section 8.2.3 (m3 = 180 kg)",
+      "taken as the mass of link 3 with payload (nominal 155 kg: +16 %; the text says 'about 25 %')"),
+    P("Ixx3", 40.0, "kg m²", 1.0, "kg·m²", "seed 001, section 8.2.3"),
+    P("Iyy3", 60.0, "kg m²", 1.0, "kg·m²", "seed 001, section 8.2.3"),
+    P("Izz3", 70.0, "kg m²", 1.0, "kg·m²", "seed 001, section 8.2.3"),
+], description="the controller's wrong model of link 3 (robustness case); COM distance kept")
+
+GAINS = ParamSet("gains", [
+    P("Kp_pd", 40.0, "N·m/rad", 1.0, "N·m/rad", "seed 001, section 8.1 (Kp = 40)"),
+    P("Kd_pd", 30.0, "N·m·s/rad", 1.0, "N·m·s/rad", "seed 001, section 8.1 (Kd = 30)"),
+    P("Kp_ct", 50.0, "N·m/rad", 1.0, "N·m/rad", "seed 001, section 8.2.1 (Kp = 50)",
+      "as printed (eq. 71) a torque gain; in the textbook law a gain on the error dynamics [1/s²]"),
+    P("Kd_ct", 40.0, "N·m·s/rad", 1.0, "N·m·s/rad", "seed 001, section 8.2.1 (Kd = 40)"),
+    P("lambda_mct", 30.0, "1/s", 1.0, "1/s", "seed 001, section 8.2.2 (λ = 30)"),
+    P("Kd_mct", 20.0, "N·m·s/rad", 1.0, "N·m·s/rad", "seed 001, section 8.2.2 (Kd = 20); 8.2.3 same"),
+    P("gamma1", 50.0, "-", 1.0, "-", "seed 001, section 8.3 (γ1 = 50)", "divides the update (eq. 81)", lo_open=True),
+    P("gamma2", 30.0, "-", 1.0, "-", "seed 001, section 8.3 (γ2 = 30)", lo_open=True),
+    P("gamma3", 20.0, "-", 1.0, "-", "seed 001, section 8.3 (γ3 = 20)", lo_open=True),
+    P("gamma4", 50.0, "-", 1.0, "-", "seed 001, section 8.3 (γ4 = 50)", lo_open=True),
+    P("Kd_ad", 20.0, "N·m·s/rad", 1.0, "N·m·s/rad", "seed 001, section 8.3 (Kd = 20)"),
+    P("lambda_ad", 30.0, "1/s", 1.0, "1/s", "seed 001, section 8.2.2 (λ = 30)",
+      "section 8.3 gives no λ; the MCT value is used (same S, eq. 74)"),
+], description="controller gains of section 8")
+
+#: initial errors q̃(0) [rad], q̃̇(0) [rad/s] (section 8.2.1 observations; 8.2.3 for the robust case)
+E0_CT = (np.array([0.0, 0.1, 1.0]), np.array([0.2, 0.2, 0.2]))
+E0_ROBUST = (np.array([1.0, 1.1, 2.0]), np.array([0.4, 0.4, 0.5]))
+#: the section-8.1 regulation target: minimum potential energy (G(q*) = 0, both links hanging down)
+Q_STAR = np.array([0.0, -math.pi / 2, 0.0])
+
+CONTROLLERS = ("pd", "ct", "mct", "robust", "adaptive")
+LAWS = ("printed", "textbook")
+DEFAULT_CYCLES = {"pd": 4, "ct": 6, "mct": 6, "robust": 6, "adaptive": 8}
+#: convergence bands (definition of convergence time, see :func:`convergence_time`)
+BAND_POS = 0.01    # rad
+BAND_VEL = 0.01    # rad/s
+
+
+def link_inertias(p: ParamSet = PHYSICAL) -> dict:
+    """Principal inertias about each COM in the link frame (x along the link) [kg·m²].
+
+    Uniform solid cylinder of radius r, length L: I_axial = m r²/2, I_transverse = m (3r² + L²)/12;
+    carton: box m/12 (y²+z², x²+z², x²+y²).
+    """
+    r = p.si("r_link")
+
+    def cyl(m, L):
+        return (0.5 * m * r * r, m * (3 * r * r + L * L) / 12, m * (3 * r * r + L * L) / 12)
+    x, y, z = p.si("carton_x"), p.si("carton_y"), p.si("carton_z")
+    mp = p.si("payload")
+    return {"link1": cyl(p.si("m1"), p.si("d1")), "link2": cyl(p.si("m2"), p.si("a2")),
+            "link3": cyl(p.si("m3"), p.si("a3")),
+            "carton": (mp * (y * y + z * z) / 12, mp * (x * x + z * z) / 12, mp * (x * x + y * y) / 12)}
+
+
+def dynamics_params(p: ParamSet = PHYSICAL) -> dict:
+    """The SI parameter dict of :class:`ArmDynamics` (link 3 + carton as one body)."""
+    I = link_inertias(p)
+    comp = composite_link3(m_link=p.si("m3"), l_com=p.si("lc3"), I_link=I["link3"], m_pay=p.si("payload"),
+                           l_pay=p.si("a3"), I_pay=I["carton"])
+    return {"d1": p.si("d1"), "a2": p.si("a2"), "m2": p.si("m2"), "b": p.si("b"), "Iyy1": I["link1"][0],
+            "Ixx2": I["link2"][0], "Iyy2": I["link2"][1], "Izz2": I["link2"][2], "g0": p.si("g0"), **comp}
+
+
+def wrong_params(p: ParamSet = PHYSICAL, w: ParamSet = WRONG_MODEL) -> dict:
+    """The robustness case's model (section 8.2.3): link 3 + payload with m3, Ixx3, Iyy3, Izz3 replaced."""
+    return {**dynamics_params(p), **{n: w.si(n) for n in ADAPTIVE}}
+
+
+def build_spec(p: ParamSet = PHYSICAL, *, scene: bool = True) -> mujoco.MjSpec:
+    """MjSpec of the arm with masses, inertias and lengths set from ``p`` (all variations go here)."""
+    spec = load_spec(MODEL, "scene.xml" if scene else f"{MODEL}.xml")
+    I = link_inertias(p)
+    spec.body("link1").mass = p.si("m1")
+    spec.body("link1").ipos = [0, 0, p.si("d1") / 2]
+    spec.body("link1").inertia = [I["link1"][1], I["link1"][2], I["link1"][0]]   # body z = column axis
+    spec.body("link2").pos = [0, 0, p.si("d1")]
+    spec.body("link2").mass = p.si("m2")
+    spec.body("link2").ipos = [p.si("b"), 0, 0]
+    spec.body("link2").inertia = list(I["link2"])
+    spec.body("link3").pos = [p.si("a2"), 0, 0]
+    spec.body("link3").mass = p.si("m3")
+    spec.body("link3").ipos = [p.si("lc3"), 0, 0]
+    spec.body("link3").inertia = list(I["link3"])
+    spec.body("carton").pos = [p.si("a3"), 0, 0]
+    spec.body("carton").mass = p.si("payload")
+    spec.body("carton").inertia = list(I["carton"])
+    spec.geom("carton_geom").size = [p.si("carton_x") / 2, p.si("carton_y") / 2, p.si("carton_z") / 2]
+    spec.site("gripper").pos = [p.si("a3"), 0, 0]
+    spec.option.gravity = [0, 0, -p.si("g0")]
+    return spec
+
+
+def build(p: ParamSet = PHYSICAL, *, timestep: float = 1e-3, scene: bool = True) -> mujoco.MjModel:
+    spec = build_spec(p, scene=scene)
+    spec.option.timestep = timestep
+    return compile_spec(spec)
+
+
+# ----------------------------------------------------------------------------------------------
+# Controllers (one signature: reset(model, data), __call__(model, data) once per step)
+# ----------------------------------------------------------------------------------------------
+class _Base:
+    """Common state: the drive, the desired trajectory, the last torque."""
+
+    def __init__(self, model, traj: ref.Trajectory | None):
+        self.drive = TorqueDrive(model, ACTUATORS)
+        self.traj = traj
+        self.tau = np.zeros(3)
+
+    def reset(self, model, data):
+        self.tau[:] = 0.0
+
+    def desired(self, t):
+        return self.traj(t)
+
+    def _apply(self, data, tau):
+        self.tau = tau
+        self.drive.apply(data, tau)
+
+
+class PDRegulator(_Base):
+    """Regulation to a fixed q* (section 8.1).
+
+    printed (eq. 66):  τ = −Kd q̇ − Kp (q − q*), q* the minimum of V (G(q*) = 0);
+    textbook:          τ = G(q) − Kd q̇ − Kp (q − q*) (PD + gravity compensation, any q*).
+    """
+
+    def __init__(self, model, dyn: ArmDynamics, q_star, *, kp, kd, gravity_comp: bool):
+        super().__init__(model, None)
+        self.dyn, self.q_star, self.kp, self.kd, self.gc = dyn, np.asarray(q_star, float), kp, kd, gravity_comp
+
+    def desired(self, t):
+        return self.q_star, np.zeros(3), np.zeros(3)
+
+    def __call__(self, model, data):
+        q, qd = data.qpos[:3], data.qvel[:3]
+        tau = -self.kd * qd - self.kp * (q - self.q_star)
+        if self.gc:
+            tau = tau + self.dyn.G(q)
+        self._apply(data, tau)
+
+
+class PDPlus(_Base):
+    """Eq. 71 as printed: τ = M(q) q̈_d + C(q, q̇) q̇_d + G(q) − Kp q̃ − Kd q̃̇.
+
+    This is the "PD+" law (Paden & Panja 1988), not computed torque: the closed loop is
+    M q̃̈ + (C + Kd) q̃̇ + Kp q̃ = 0, still coupled through M(q); stable by the skew symmetry of Ṁ − 2C.
+    """
+
+    def __init__(self, model, dyn, traj, *, kp, kd):
+        super().__init__(model, traj)
+        self.dyn, self.kp, self.kd = dyn, kp, kd
+
+    def __call__(self, model, data):
+        q, qd = data.qpos[:3], data.qvel[:3]
+        q_d, qd_d, qdd_d = self.traj(data.time)
+        M, C, G = self.dyn.mcg(q, qd)
+        self._apply(data, M @ qdd_d + C @ qd_d + G - self.kp * (q - q_d) - self.kd * (qd - qd_d))
+
+
+class ComputedTorque(_Base):
+    """Textbook computed torque: τ = M(q)(q̈_d − Kd q̃̇ − Kp q̃) + C(q, q̇) q̇ + G(q).
+
+    With an exact model the closed loop is q̃̈ + Kd q̃̇ + Kp q̃ = 0 per joint (Kp [1/s²], Kd [1/s]).
+    """
+
+    def __init__(self, model, dyn, traj, *, kp, kd):
+        super().__init__(model, traj)
+        self.dyn, self.kp, self.kd = dyn, kp, kd
+
+    def __call__(self, model, data):
+        q, qd = data.qpos[:3], data.qvel[:3]
+        q_d, qd_d, qdd_d = self.traj(data.time)
+        M, C, G = self.dyn.mcg(q, qd)
+        v = qdd_d - self.kd * (qd - qd_d) - self.kp * (q - q_d)
+        self._apply(data, M @ v + C @ qd + G)
+
+
+class SlotineLi(_Base):
+    """Modified computed torque, eqs. 74-76 (Slotine & Li 1987):
+
+        S = q̃̇ + λ q̃,  q̇_r = q̇_d − λ q̃,  q̈_r = q̈_d − λ q̃̇,
+        τ = M̂(q) q̈_r + Ĉ(q, q̇) q̇_r + Ĝ(q) − Kd S,
+
+    with the model ``dyn`` (exact, or the wrong model of section 8.2.3).  The printed eq. 75-76 lost the
+    dots (q̇_r = q_des − λq̃, M q̇_r); the law is read as above (errata E001-10).
+    """
+
+    def __init__(self, model, dyn, traj, *, lam, kd):
+        super().__init__(model, traj)
+        self.dyn, self.lam, self.kd = dyn, lam, kd
+
+    def __call__(self, model, data):
+        q, qd = data.qpos[:3], data.qvel[:3]
+        q_d, qd_d, qdd_d = self.traj(data.time)
+        e, ed = q - q_d, qd - qd_d
+        M, C, G = self.dyn.mcg(q, qd)
+        self._apply(data, M @ (qdd_d - self.lam * ed) + C @ (qd_d - self.lam * e) + G - self.kd * (ed + self.lam * e))
+
+
+class AdaptiveSlotineLi(_Base):
+    """Adaptive controller of section 8.3 (eq. 80) with the integral adaptation law:
+
+        τ = Y0 + Y â − Kd S,    dâ_k/dt = −(Y_kᵀ S) / γ_k,    â = (m̂3, Î_xx3, Î_yy3, Î_zz3)
+
+    The source prints the law algebraically, â_k = −(Sᵀ Y_k)/γ_k (eqs. 81-84), which is not an
+    adaptation law (â would jump with S and vanish with it); the integral form is Slotine & Li's
+    (1987) and is what makes V = ½SᵀMS + ½ãᵀΓã non-increasing.  Integrated with explicit Euler
+    once per physics step (zero-order hold, like the torque).
+    """
+
+    def __init__(self, model, dyn, traj, *, lam, kd, gammas, a0):
+        super().__init__(model, traj)
+        self.dyn, self.lam, self.kd = dyn, lam, kd
+        self.inv_gamma = 1.0 / np.asarray(gammas, float)
+        self.a0 = np.asarray(a0, float)
+        self.a_hat = self.a0.copy()
+
+    def reset(self, model, data):
+        super().reset(model, data)
+        self.a_hat = self.a0.copy()
+
+    def __call__(self, model, data):
+        q, qd = data.qpos[:3], data.qvel[:3]
+        q_d, qd_d, qdd_d = self.traj(data.time)
+        e, ed = q - q_d, qd - qd_d
+        S = ed + self.lam * e
+        y0, Y = self.dyn.regressor_fast(q, qd, qd_d - self.lam * e, qdd_d - self.lam * ed)
+        self._apply(data, y0 + Y @ self.a_hat - self.kd * S)
+        self.a_hat = self.a_hat - model.opt.timestep * self.inv_gamma * (Y.T @ S)
+
+
+# ----------------------------------------------------------------------------------------------
+# Runs and metrics
+# ----------------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class Run:
+    """One closed-loop run: times [s], q, q̇ [rad, rad/s], desired q_d, q̇_d, torque τ [N·m] (k, 3),
+    parameter estimates â (k, 4) for the adaptive case, and the case description."""
+
+    controller: str
+    law: str
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_des: np.ndarray
+    qd_des: np.ndarray
+    tau: np.ndarray
+    a_hat: np.ndarray | None
+    meta: dict
+
+    @property
+    def e(self):
+        return self.q - self.q_des
+
+    @property
+    def ed(self):
+        return self.qd - self.qd_des
+
+
+def convergence_time(t: np.ndarray, err: np.ndarray, band: float) -> float:
+    """First time after which every |err_j| stays ≤ ``band`` until the end of the run [s].
+
+    ``err`` shape (k, n).  Returns 0 if always inside, ``inf`` if outside at the end.
+    """
+    out = np.any(np.abs(err) > band, axis=1)
+    if out[-1]:
+        return math.inf
+    idx = np.flatnonzero(out)
+    return 0.0 if idx.size == 0 else float(t[idx[-1] + 1])
+
+
+def make_controller(name: str, law: str, model, *, p: ParamSet = PHYSICAL, gains: ParamSet = GAINS,
+                    traj: ref.Trajectory | None = None):
+    """The controller object and its initial errors (q̃0, q̃̇0) for case ``name`` / ``law``."""
+    if name not in CONTROLLERS:
+        raise ParameterError("--controller", name, "one of " + ", ".join(CONTROLLERS))
+    if law not in LAWS:
+        raise ParameterError("--law", law, "one of " + ", ".join(LAWS))
+    traj = traj or ref.Trajectory()
+    dyn = ArmDynamics(dynamics_params(p))       # nominal model (nominal 30 kg payload unless p says otherwise)
+    g = gains.si
+    if name == "pd":
+        target = Q_STAR if law == "printed" else ref.Q_START
+        return PDRegulator(model, dyn, target, kp=g("Kp_pd"), kd=g("Kd_pd"), gravity_comp=(law == "textbook")), E0_CT
+    if name == "ct":
+        cls = PDPlus if law == "printed" else ComputedTorque
+        return cls(model, dyn, traj, kp=g("Kp_ct"), kd=g("Kd_ct")), E0_CT
+    if name == "mct":
+        return SlotineLi(model, dyn, traj, lam=g("lambda_mct"), kd=g("Kd_mct")), E0_CT
+    if name == "robust":
+        return SlotineLi(model, ArmDynamics(wrong_params(p)), traj, lam=g("lambda_mct"), kd=g("Kd_mct")), E0_ROBUST
+    a0 = [WRONG_MODEL.si(n) for n in ADAPTIVE]      # start from the section-8.2.3 wrong model
+    return AdaptiveSlotineLi(model, dyn, traj, lam=g("lambda_ad"), kd=g("Kd_ad"),
+                             gammas=[g(f"gamma{k}") for k in range(1, 5)], a0=a0), E0_CT
+
+
+def run(controller: str = "mct", *, law: str = "printed", payload: float | None = None, cycles: int | None = None,
+        p: ParamSet = PHYSICAL, timestep: float = 1e-3, record_every: int = 10) -> Run:
+    """Simulate one case on the MuJoCo model.
+
+    ``payload`` [kg] changes the *plant's* carton mass only; the controllers keep the nominal model of
+    ``p`` (the adaptive one estimates it).  ``cycles`` 5-s cycles (default per controller).
+    """
+    cycles = DEFAULT_CYCLES.get(controller, 6) if cycles is None else cycles
+    plant_p = p if payload is None else p.replace(payload=payload)
+    model = build(plant_p, timestep=timestep)
+    data = mujoco.MjData(model)
+    ctrl, (e0, ed0) = make_controller(controller, law, model, p=p)
+    q_d0, qd_d0, _ = ctrl.desired(0.0)
+    data.qpos[:3] = q_d0 + e0
+    data.qvel[:3] = qd_d0 + ed0
+    mujoco.mj_forward(model, data)
+    des = {"q_des": Signal(lambda m, d: ctrl.desired(d.time)[0], "rad"),
+           "qd_des": Signal(lambda m, d: ctrl.desired(d.time)[1], "rad/s")}
+    sig = {"q": Signal(lambda m, d: d.qpos[:3].copy(), "rad"), "qd": Signal(lambda m, d: d.qvel[:3].copy(), "rad/s"),
+           "tau": Signal(lambda m, d: d.ctrl[:3].copy(), "N·m"), **des}
+    if isinstance(ctrl, AdaptiveSlotineLi):
+        sig["a_hat"] = Signal(lambda m, d: ctrl.a_hat.copy(), "kg, kg·m²")
+    tr = simulate(model, data, ctrl, duration=5.0 * cycles, signals=sig, record_every=record_every, system=SYSTEM,
+                  meta={"controller": controller, "law": law})
+    tau = tr["tau"].copy()
+    if len(tau) > 1:            # ctrl recorded at step k is the torque applied over the previous step
+        tau[0] = tau[1]
+    return Run(controller, law, tr.t, tr["q"], tr["qd"], tr["q_des"], tr["qd_des"], tau,
+               tr.signals.get("a_hat"), {"payload_plant": plant_p.si("payload"), "payload_model": p.si("payload"),
+                                          "cycles": cycles, "timestep": timestep, "e0": e0.tolist(), "ed0": ed0.tolist()})
+
+
+def metrics(rn: Run) -> dict:
+    """Convergence times (bands :data:`BAND_POS`, :data:`BAND_VEL`), peak torques, last-cycle RMS errors."""
+    last = rn.t >= rn.t[-1] - 5.0
+    out = {"t_conv_pos_s": convergence_time(rn.t, rn.e, BAND_POS),
+           "t_conv_vel_s": convergence_time(rn.t, rn.ed, BAND_VEL),
+           "t_conv_pos_5cm_s": convergence_time(rn.t, rn.e, 0.05),
+           "peak_torque_Nm": np.max(np.abs(rn.tau), axis=0).tolist(),
+           "peak_torque_after_1s_Nm": np.max(np.abs(rn.tau[rn.t >= 1.0]), axis=0).tolist(),
+           "rms_pos_err_last_cycle_rad": np.sqrt(np.mean(rn.e[last] ** 2, axis=0)).tolist(),
+           "max_pos_err_last_cycle_rad": np.max(np.abs(rn.e[last]), axis=0).tolist()}
+    if rn.a_hat is not None:
+        true = dynamics_params(PHYSICAL)
+        out["a_true"] = [true[n] for n in ADAPTIVE]
+        out["a_final"] = rn.a_hat[-1].tolist()
+        out["a_names"] = list(ADAPTIVE)
+        out["a_conv_s"] = [convergence_time(rn.t, (rn.a_hat[:, k] - true[n])[:, None], 0.05 * abs(true[n]))
+                           for k, n in enumerate(ADAPTIVE)]
+    return out
+
+
+UNITS = {"t_conv_pos_s": "s", "t_conv_vel_s": "s", "t_conv_pos_5cm_s": "s", "peak_torque_Nm": "N·m",
+         "peak_torque_after_1s_Nm": "N·m", "rms_pos_err_last_cycle_rad": "rad", "max_pos_err_last_cycle_rad": "rad",
+         "a_true": "kg, kg·m²", "a_final": "kg, kg·m²", "a_conv_s": "s"}
+
+
+def excitation_gramian(rn: Run, p: ParamSet = PHYSICAL, *, lam: float | None = None) -> np.ndarray:
+    """∫ YᵀY dt over the last cycle of an adaptive run (4×4): its small eigenvalues are the directions
+    of â that the trajectory does not excite (persistence of excitation)."""
+    lam = GAINS.si("lambda_ad") if lam is None else lam
+    dyn = ArmDynamics(dynamics_params(p))
+    traj = ref.Trajectory()
+    sel = np.flatnonzero(rn.t >= rn.t[-1] - 5.0)
+    W = np.zeros((4, 4))
+    dt = rn.t[1] - rn.t[0]
+    for i in sel:
+        q_d, qd_d, qdd_d = traj(rn.t[i])
+        e, ed = rn.q[i] - q_d, rn.qd[i] - qd_d
+        _, Y = dyn.regressor_fast(rn.q[i], rn.qd[i], qd_d - lam * e, qdd_d - lam * ed)
+        W += Y.T @ Y * dt
+    return W
+
+
+# ----------------------------------------------------------------------------------------------
+# Plots and render
+# ----------------------------------------------------------------------------------------------
+def plot_run(rn: Run, out_dir: Path, stem: str, title: str) -> list[Path]:
+    from ..plots import AXIS_COLORS, new_figure, save
+    paths = []
+    fig, axes = new_figure(2, 1, title=title, figsize=(7, 5.5), sharex=True)
+    for j, n in enumerate(("θ", "α", "β")):
+        axes[0, 0].plot(rn.t, rn.q[:, j], color=AXIS_COLORS[j], label=f"{n}")
+        axes[0, 0].plot(rn.t, rn.q_des[:, j], "--", color=AXIS_COLORS[j], lw=0.9, label=f"{n}_des")
+        axes[1, 0].plot(rn.t, rn.qd[:, j], color=AXIS_COLORS[j], label=f"{n}̇")
+        axes[1, 0].plot(rn.t, rn.qd_des[:, j], "--", color=AXIS_COLORS[j], lw=0.9)
+    axes[0, 0].set_ylabel("joint angle [rad]")
+    axes[1, 0].set_ylabel("joint velocity [rad/s]")
+    axes[1, 0].set_xlabel("t [s]")
+    axes[0, 0].legend(ncol=3)
+    paths.append(save(fig, out_dir / f"{stem}.png"))
+    if rn.a_hat is not None:
+        true = dynamics_params(PHYSICAL)
+        fig, axes = new_figure(2, 2, title=title + ": parameter estimates", figsize=(7, 5))
+        for k, n in enumerate(ADAPTIVE):
+            ax = axes[k // 2, k % 2]
+            ax.plot(rn.t, rn.a_hat[:, k], color=AXIS_COLORS[k], label=f"{n} estimate")
+            ax.axhline(true[n], color="k", ls="--", lw=0.9, label="true")
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel(n + (" [kg]" if n == "m3" else " [kg·m²]"))
+            ax.legend()
+        paths.append(save(fig, out_dir / f"{stem}_estimates.png"))
+    return paths
+
+
+def plot_trajectory(out_dir: Path, p: ParamSet = PHYSICAL) -> tuple[list[Path], dict]:
+    """Joint trajectories (Fig.-less in the source: eqs. 61-63) and end-effector path with the obstacle."""
+    from ..plots import AXIS_COLORS, new_figure, save
+    traj = ref.Trajectory()
+    t = np.linspace(0.0, ref.PERIOD, 2001)
+    q, qd, _ = traj.sample(t)
+    d1, a2, a3 = p.si("d1"), p.si("a2"), p.si("a3")
+    xyz = ref.fk(q, d1, a2, a3)
+    obst = _obstacle_centre()
+    fig, axes = new_figure(1, 2, title="seed 001 section 7.2: 9th-degree trajectory (our 10-condition closure)",
+                           figsize=(9, 3.8))
+    for j, n in enumerate(("θ", "α", "β")):
+        axes[0, 0].plot(t, q[:, j], color=AXIS_COLORS[j], label=n)
+        axes[0, 0].plot(ref.TABLE4_T, ref.TABLE4_Q[:, j], "o", color=AXIS_COLORS[j], ms=4)
+    axes[0, 0].set_xlabel("t [s]")
+    axes[0, 0].set_ylabel("joint angle [rad] (dots: Tables 2-4)")
+    axes[0, 0].legend()
+    ax = axes[0, 1]
+    ax.plot(xyz[:, 0], xyz[:, 1], color=AXIS_COLORS[0], label="gripper path (DH frame)")
+    ax.plot(-ref.TABLE6_P[:, 0], -ref.TABLE6_P[:, 1], "o", color="k", ms=4, label="Table 6 turned by π")
+    h = ref.OBSTACLE_SIZE / 2
+    ax.fill([obst[0] - h, obst[0] + h, obst[0] + h, obst[0] - h], [obst[1] - h, obst[1] - h, obst[1] + h, obst[1] + h],
+            color="#d62728", alpha=0.7, label="obstacle (0.2 m cube)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x0 [m]")
+    ax.set_ylabel("y0 [m]")
+    ax.legend(loc="upper right")
+    p1 = save(fig, out_dir / "pickplace_trajectory.png")
+    fig, axes = new_figure(1, 1, title="gripper height along the path and clearance over the obstacle", figsize=(7, 3.5))
+    clear = ref.point_box_distance(xyz, obst, np.full(3, h))
+    axes[0, 0].plot(t, xyz[:, 2], label="gripper z [m]")
+    axes[0, 0].plot(t, clear, label="gripper-obstacle distance [m]")
+    axes[0, 0].set_xlabel("t [s]")
+    axes[0, 0].legend()
+    p2 = save(fig, out_dir / "pickplace_height.png")
+    return [p1, p2], {"min_gripper_obstacle_distance_m": float(clear.min())}
+
+
+def _obstacle_centre() -> np.ndarray:
+    """Obstacle centre in the DH frame: section 7.1's position turned by π about z0, resting on the floor."""
+    c = ref.OBSTACLE_TABLE6_FRAME.copy()
+    return np.array([-c[0], -c[1], c[2] + ref.OBSTACLE_SIZE / 2])
+
+
+def carton_obstacle_clearance(p: ParamSet = PHYSICAL, n: int = 501) -> float:
+    """Minimum distance [m] between the carton geom and the obstacle geom along one cycle (mj_geomDistance)."""
+    model = build(p)
+    data = mujoco.MjData(model)
+    g1, g2 = model.geom("carton_geom").id, model.geom("obstacle").id
+    traj = ref.Trajectory()
+    best = math.inf
+    for t in np.linspace(0, ref.PERIOD, n):
+        data.qpos[:3] = traj(t)[0]
+        mujoco.mj_kinematics(model, data)
+        best = min(best, mujoco.mj_geomDistance(model, data, g1, g2, 10.0, None))
+    return float(best)
+
+
+def render_cycle(path, *, p: ParamSet = PHYSICAL, rn: Run | None = None, time_scale: float = 1.0) -> dict:
+    """Render one pick-and-place cycle between the conveyors (desired trajectory unless a run is given)."""
+    from ..render import render_states
+    model = build(p)
+    if rn is None:
+        t = np.linspace(0, ref.PERIOD, 501)
+        qpos = ref.Trajectory().sample(t)[0]
+        label = "pick-and-place cycle (desired)"
+    else:
+        t, qpos, label = rn.t, rn.q, f"{rn.controller} ({rn.law})"
+    return render_states(model, t, qpos, path, camera="overview", time_scale=time_scale, label=label)
+
+
+# ----------------------------------------------------------------------------------------------
+# Experiments
+# ----------------------------------------------------------------------------------------------
+def _res(name, title, reproduces):
+    return ExperimentResult(experiment=f"{SYSTEM}.{name}", system=SYSTEM, title=title, reproduces=reproduces)
+
+
+@experiment(SYSTEM, "kinematics", title="Forward/inverse kinematics and the 9th-degree trajectory",
+            reproduces="Tables 1, 4, 5, 6; sections 4, 5, 7", source=SOURCE, quick=True, cost_s=4.0)
+def exp_kinematics(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.time()
+    res = _res("kinematics", "Forward/inverse kinematics and the 9th-degree trajectory", "Tables 4-6, sections 4-7")
+    p = PHYSICAL
+    d1, a2, a3 = p.si("d1"), p.si("a2"), p.si("a3")
+    fit = ref.d1_from_table6(a2=a2, a3=a3)
+    res.metrics["d1_least_squares_m"] = fit["d1"]
+    fkq = ref.fk(ref.TABLE4_Q, d1, a2, a3)
+    for i, t in enumerate(ref.TABLE4_T):
+        for k, ax in enumerate("xyz"):
+            sv = float(ref.TABLE6_P[i, k])
+            res.add(Comparison(id=f"pickplace.fk.t{int(t)}.{ax}", source=SOURCE, figure_or_table="Table 6 (Table 4 angles)",
+                               quantity=f"end-effector {ax} at t = {t:g} s", unit="m", source_value=sv,
+                               value=float(fkq[i, k]), atol=5e-4,
+                               errata="E001-01" if ax != "z" else None,
+                               note="atol 5e-4 m: Table 6 prints 4 decimals (1.866: 3); x, y differ by the sign of "
+                                    "the reach (Table 6 is the FK turned by π about z0)"))
+    # IK: the chosen solution for the Table-6 point vs Table 4
+    sol = ref.ik(ref.TABLE6_P[1], d1, a2, a3)
+    res.metrics["ik_table6_t2_chosen_rad"] = sol.tolist()
+    res.metrics["ik_table6_t2_all_rad"] = ref.ik_all(ref.TABLE6_P[1], d1, a2, a3).tolist()
+    res.add(Comparison(id="pickplace.ik.t2.theta", source=SOURCE, figure_or_table="Table 4 vs IK of Table 6",
+                       quantity="θ from IK of the Table-6 point at t = 2 s", unit="rad", source_value=math.pi / 2,
+                       value=float(sol[0]), atol=1e-3, errata="E001-01",
+                       note="chosen rule (gripper down, β ≥ 0) gives α, β of Table 4 and θ − π"))
+    # trajectory conditions
+    printed = ref.solve_conditions(ref.printed_conditions(boundary=False))
+    full = ref.solve_conditions(ref.printed_conditions())
+    swapped = ref.solve_conditions(ref.printed_conditions(swap_rows=True))
+    ours = ref.solve_conditions(ref.closure_conditions())
+    res.metrics["conditions"] = {
+        "coefficients_per_joint": ours["n_coefficients"],
+        "text_8_constraints": {"n": printed["n_conditions"], "rank": printed["rank"]},
+        "with_start_end": {"n": full["n_conditions"], "rank": full["rank"], "lsq_residual_max": full["max_residual"]},
+        "with_start_end_table5_rows_swapped": {"n": swapped["n_conditions"], "lsq_residual_max": swapped["max_residual"]},
+        "ours": {"n": ours["n_conditions"], "rank": ours["rank"], "residual_max": ours["max_residual"]}}
+    res.add(Comparison(id="pickplace.traj.n_conditions", source=SOURCE, figure_or_table="section 7.2",
+                       quantity="constraints per joint for a 9th-degree polynomial", unit="-", source_value=8,
+                       value=10, atol=0, errata="E001-08",
+                       note="a 9th-degree polynomial has 10 coefficients; the text's 8 leave 2 free, all 12 stated "
+                            "conditions over-determine it"))
+    traj = ref.Trajectory()
+    ts = np.linspace(2, 3, 201)
+    dev = np.max(np.abs(traj.sample(ts)[0] - ref.TABLE4_Q[1]), axis=0)
+    res.metrics["stay_max_deviation_rad"] = dev.tolist()
+    res.metrics["qd_at_t1_rad_s"] = traj(1.0)[1].tolist()
+    res.add(Comparison(id="pickplace.traj.stay_velocity_t2", source=SOURCE, figure_or_table="Table 5 (t = 2 s)",
+                       quantity="θ̇ at t = 2 s (the start of the 1-s stay)", unit="rad/s", source_value=1.0,
+                       value=float(traj(2.0)[1][0]), atol=1e-6, errata="E001-07",
+                       note="a stay needs zero velocity; Table 5's t = 1 and t = 2 rows look swapped"))
+    clear = carton_obstacle_clearance(p)
+    res.metrics["carton_obstacle_min_distance_m"] = clear
+    if ctx.plots:
+        paths, m = plot_trajectory(Path(ctx.out_dir))
+        res.metrics.update(m)
+        res.figure(paths[0], "Joint trajectories q_d(t) (eqs. 61-63, our closure) and the gripper path, top view, "
+                             "with Table 6's points turned by π and the obstacle of section 7.1 (cf. Fig. 4)")
+        res.figure(paths[1], "Gripper height and its distance to the obstacle over one cycle")
+    if ctx.video:
+        v = render_cycle(Path(ctx.out_dir) / "pickplace_cycle.mp4")
+        res.videos.append({"path": v["path"], "poster": v.get("poster"), "caption": "one pick-and-place cycle (Fig. 1, 4)"})
+    res.runtime_s = time.time() - t0
+    return res
+
+
+@experiment(SYSTEM, "dynamics", title="Lagrangian dynamics: sympy vs MuJoCo vs the printed M, C, G",
+            reproduces="eqs. 53-60", source=SOURCE, cost_s=8.0)
+def exp_dynamics(ctx: ExperimentContext) -> ExperimentResult:
+    from ..reference.pickplace_source import printed_numeric
+    t0 = time.time()
+    res = _res("dynamics", "Lagrangian dynamics vs MuJoCo and vs eqs. 57-60", "eqs. 53-60")
+    pars = dynamics_params()
+    dyn = ArmDynamics(pars)
+    model = build()
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(1)
+    Mm = np.zeros((3, 3))
+    eM = eb = 0.0
+    for _ in range(1000):
+        data.qpos[:3] = rng.uniform(-math.pi, math.pi, 3)
+        data.qvel[:3] = rng.uniform(-3, 3, 3)
+        mujoco.mj_forward(model, data)
+        mujoco.mj_fullM(model, data, Mm)
+        Mr = dyn.M(data.qpos)
+        br = dyn.bias(data.qpos, data.qvel)
+        eM = max(eM, float(np.max(np.abs(Mm - Mr)) / np.max(np.abs(Mr))))
+        eb = max(eb, float(np.max(np.abs(data.qfrc_bias - br)) / max(1.0, np.max(np.abs(br)))))
+    res.crossval["mj_fullM_vs_sympy"] = {"max_error": eM, "tolerance": 1e-9, "unit": "relative"}
+    res.crossval["qfrc_bias_vs_sympy"] = {"max_error": eb, "tolerance": 1e-9, "unit": "relative (of max(1, |b|))"}
+    # the printed matrices at the home pose, nominal parameters (source's own symbol values: a3 = 1)
+    Mp, Cp, Gp = printed_numeric({**pars, "a3": PHYSICAL.si("a3")})
+    q = ref.Q_START
+    res.metrics["M_home_ours"] = dyn.M(q).tolist()
+    res.metrics["M_home_printed"] = Mp(q).tolist()
+    res.metrics["G_home_ours"] = dyn.G(q).tolist()
+    res.metrics["G_home_printed"] = Gp(q).tolist()
+    res.add(Comparison(id="pickplace.dyn.G2_home", source=SOURCE, figure_or_table="eq. 60",
+                       quantity="G2 (shoulder gravity torque) at the pick pose", unit="N·m",
+                       source_value=float(Gp(q)[1]), value=float(dyn.G(q)[1]), rtol=1e-9, errata="E001-05",
+                       note="eq. 60 uses a2, a3 where the COM distances b, g belong"))
+    res.add(Comparison(id="pickplace.dyn.M11_home", source=SOURCE, figure_or_table="eq. 57",
+                       quantity="M11 at the pick pose", unit="kg·m²", source_value=float(Mp(q)[0, 0]),
+                       value=float(dyn.M(q)[0, 0]), rtol=1e-9, errata="E001-03",
+                       note="eq. 57 has (a2cα − g cαβ)²; the reach is a2cα + g cαβ"))
+    res.add(Comparison(id="pickplace.dyn.M23", source=SOURCE, figure_or_table="eq. 57",
+                       quantity="M23 at the pick pose", unit="kg·m²", source_value=float(Mp(q)[1, 2]),
+                       value=float(dyn.M(q)[1, 2]), rtol=1e-9, errata="E001-04", note="eq. 57 omits Izz3"))
+    res.runtime_s = time.time() - t0
+    return res
+
+
+_SOURCE_CONV = {"pd": ("Figs 6-7, section 8.1", 5.0, 5.0), "ct": ("Figs 8-9, section 8.2.1", 15.0, 5.0),
+                "mct": ("Figs 10-11, section 8.2.2", 10.0, 5.0), "robust": ("Figs 12-13, section 8.2.3", 15.0, 15.0),
+                "adaptive": ("Figs 14-16, section 8.3", 5.0, 5.0)}
+_ERRATA_LAW = {"pd": "E001-09", "ct": "E001-10", "mct": "E001-11", "robust": "E001-11", "adaptive": "E001-12"}
+
+
+def _controller_experiment(ctx, name: str, laws) -> ExperimentResult:
+    t0 = time.time()
+    fig, conv_pos, conv_vel = _SOURCE_CONV[name]
+    res = _res(name, f"{name} controller on the MuJoCo model", fig)
+    cycles = 3 if ctx.quick else None
+    for law in laws:
+        rn = run(name, law=law, cycles=cycles)
+        m = metrics(rn)
+        res.metrics[law] = m
+        for key, sv, what in (("t_conv_pos_s", conv_pos, "position"), ("t_conv_vel_s", conv_vel, "velocity")):
+            res.add(Comparison(id=f"pickplace.{name}.{law}.{key}", source=SOURCE, figure_or_table=fig,
+                               quantity=f"convergence time of {what} ({law} law; band {BAND_POS:g} rad or rad/s)",
+                               unit="s", source_value=sv, value=m[key], rtol=0.3, errata=_ERRATA_LAW[name],
+                               note="rtol 0.3: the source says 'about' and reads its figures by eye"))
+        if ctx.plots:
+            for pth in plot_run(rn, Path(ctx.out_dir), f"pickplace_{name}_{law}", f"seed 001 {fig}: {name}, {law} law"):
+                res.figure(pth, f"{name} ({law} law) on the MuJoCo model; cf. seed 001 {fig}")
+        if name == "adaptive":
+            W = excitation_gramian(rn)
+            ev, vec = np.linalg.eigh(W)
+            res.metrics[law]["excitation_eigenvalues"] = ev.tolist()
+            res.metrics[law]["least_excited_direction"] = dict(zip(ADAPTIVE, vec[:, 0].tolist()))
+            true = dynamics_params()
+            for k, n in enumerate(ADAPTIVE):
+                res.add(Comparison(id=f"pickplace.adaptive.{n}_final", source=SOURCE, figure_or_table="Fig. 16",
+                                   quantity=f"final estimate of {n}", unit="kg" if n == "m3" else "kg·m²",
+                                   source_value=true[n], value=m["a_final"][k], rtol=0.05, errata="E001-12",
+                                   note="source: m3, Iyy3, Izz3 converge, Ixx3 does not; rtol 0.05 = 'converged'"))
+        if ctx.video and law == laws[0]:
+            v = render_cycle(Path(ctx.out_dir) / f"pickplace_{name}.mp4", rn=rn)
+            res.videos.append({"path": v["path"], "poster": v.get("poster"), "caption": f"{name} ({law})"})
+    res.runtime_s = time.time() - t0
+    return res
+
+
+@experiment(SYSTEM, "regulation", title="PD regulation (Kp 40, Kd 30)", reproduces="Figs 6-7", source=SOURCE, cost_s=4)
+def exp_pd(ctx):
+    return _controller_experiment(ctx, "pd", ("printed", "textbook"))
+
+
+@experiment(SYSTEM, "computed_torque", title="Computed torque (Kp 50, Kd 40): eq. 71 as printed and textbook",
+            reproduces="Figs 8-9", source=SOURCE, cost_s=8)
+def exp_ct(ctx):
+    return _controller_experiment(ctx, "ct", ("printed", "textbook"))
+
+
+@experiment(SYSTEM, "modified_computed_torque", title="Modified computed torque (λ 30, Kd 20)",
+            reproduces="Figs 10-11", source=SOURCE, cost_s=4)
+def exp_mct(ctx):
+    return _controller_experiment(ctx, "mct", ("printed",))
+
+
+@experiment(SYSTEM, "robustness", title="Modified computed torque with the wrong model (m3 180 kg)",
+            reproduces="Figs 12-13", source=SOURCE, cost_s=4)
+def exp_robust(ctx):
+    return _controller_experiment(ctx, "robust", ("printed",))
+
+
+@experiment(SYSTEM, "adaptive", title="Adaptive control (Slotine-Li integral law)", reproduces="Figs 14-16",
+            source=SOURCE, cost_s=8)
+def exp_adaptive(ctx):
+    return _controller_experiment(ctx, "adaptive", ("printed",))
+
+
+# ----------------------------------------------------------------------------------------------
+# CLI
+# ----------------------------------------------------------------------------------------------
+def add_run_arguments(parser) -> None:
+    parser.add_argument("--controller", default="mct", help="pd | ct | mct | robust | adaptive (section 8)")
+    parser.add_argument("--law", default="printed",
+                        help="printed (the law as the source prints it) | textbook (pd: + gravity compensation at the "
+                             "pick pose; ct: computed torque); mct/robust/adaptive have one law")
+    parser.add_argument("--payload", default=None, help="carton mass of the plant [kg] (default 30, section 3)")
+    parser.add_argument("--cycles", default=None, help="number of 5-s pick-and-place cycles (1-40)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--plots", default=None, metavar="DIR", help="write position/velocity (and estimate) plots")
+    parser.add_argument("--video", default=None, metavar="FILE", help="render the run to an mp4 (OSMesa)")
+
+
+def run_cli(args) -> dict:
+    ctrl = str(args.controller)
+    if ctrl not in CONTROLLERS:
+        raise ParameterError("--controller", ctrl, "one of " + ", ".join(CONTROLLERS))
+    law = str(getattr(args, "law", "printed"))
+    if law not in LAWS:
+        raise ParameterError("--law", law, "one of " + ", ".join(LAWS))
+    payload = None if args.payload is None else check_finite_number("--payload", args.payload, lo=0.0, hi=500.0)
+    cycles = None
+    if args.cycles is not None:
+        c = check_finite_number("--cycles", args.cycles, lo=1, hi=40)
+        if c != int(c):
+            raise ParameterError("--cycles", args.cycles, "an integer in [1, 40]")
+        cycles = int(c)
+    rn = run(ctrl, law=law, payload=payload, cycles=cycles)
+    out = {"system": SYSTEM,
+           "params": {"controller": ctrl, "law": law, "payload_plant_kg": rn.meta["payload_plant"],
+                      "payload_model_kg": rn.meta["payload_model"], "cycles": rn.meta["cycles"],
+                      "timestep_s": rn.meta["timestep"], "initial_error_rad": rn.meta["e0"],
+                      "initial_velocity_error_rad_s": rn.meta["ed0"], **PHYSICAL.as_dict(), **GAINS.as_dict()},
+           "metrics": metrics(rn), "units": UNITS}
+    if args.plots:
+        out["plots"] = [str(x) for x in plot_run(rn, Path(args.plots), f"pickplace_{ctrl}_{law}", f"{ctrl} ({law})")]
+    if args.video:
+        out["video"] = render_cycle(args.video, rn=rn)
+    return out
+
+
+def summarize(out: dict) -> str:
+    m, p = out["metrics"], out["params"]
+    f = lambda xs: ", ".join(f"{x:.1f}" for x in xs)  # noqa: E731
+    s = (f"pick-and-place arm (seed 001), controller {p['controller']} ({p['law']} law), payload {p['payload_plant_kg']:g} kg "
+         f"(model {p['payload_model_kg']:g} kg), {p['cycles']} cycles\n"
+         f"  convergence (|error| <= {BAND_POS:g} rad, rad/s for good): position {m['t_conv_pos_s']:.2f} s, "
+         f"velocity {m['t_conv_vel_s']:.2f} s\n"
+         f"  peak torque [N·m]: {f(m['peak_torque_Nm'])}; last-cycle max error [rad]: "
+         f"{', '.join(f'{x:.2e}' for x in m['max_pos_err_last_cycle_rad'])}")
+    if "a_final" in m:
+        s += "\n  estimates (final / true): " + ", ".join(
+            f"{n} {a:.2f}/{t:.2f}" for n, a, t in zip(m["a_names"], m["a_final"], m["a_true"]))
+    return s
+
+
+register_system(System(name=SYSTEM, title="3-DOF pick-and-place arm (seed 001)", source=SOURCE,
+                       add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize))
