@@ -31,6 +31,14 @@ def _stamp(frame: np.ndarray, text: str) -> np.ndarray:
     return np.asarray(img)
 
 
+def _use_bundled_ffmpeg(mediapy) -> None:
+    """Point mediapy at imageio-ffmpeg's binary when no system ffmpeg is on PATH."""
+    import shutil
+    if shutil.which("ffmpeg") is None:
+        import imageio_ffmpeg
+        mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+
+
 def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, path: str | Path, *,
                   camera: str, time_scale: float = 1.0, label: str = "", width: int = WIDTH,
                   height: int = HEIGHT, fps: int = FPS, before_render=None, poster: bool = True) -> dict:
@@ -45,6 +53,7 @@ def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pa
     """
     import mediapy
 
+    _use_bundled_ffmpeg(mediapy)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = mujoco.MjData(model)
