@@ -553,7 +553,7 @@ def summarize(out: dict) -> str:
     f = lambda xs, k=1e3: ", ".join(f"{a}={x * k:.2f}" for a, x in zip(AXES, xs))  # noqa: E731
     return (f"rectangular arm, params {out['params']['set']}, load {out['params']['load']:g} oz·s²/in, "
             f"gravity {'on' if out['params']['gravity'] else 'off'}\n"
-            f"  move time {m['move_time_s'] * 1e3:.2f} ms (axis order {' '.join(m['axis_order'])})\n"
+            f"  move time {m['move_time_s'] * 1e3:.2f} ms (nan: the 1e-4 in band is not held within the run; axis order {' '.join(m['axis_order'])})\n"
             f"  2% settling [ms]: {f(m['settle_time_s'])}\n"
             f"  overshoot [in]: {', '.join(f'{a}={x:.2e}' for a, x in zip(AXES, m['overshoot']))}\n"
             f"  steady-state error band [in]: {', '.join(f'{a}={x:.1e}' for a, x in zip(AXES, m['steady_state_error']))}")
@@ -917,3 +917,23 @@ def current_step_error(p: ParamSet, *, integrator: str = "euler", timestep: floa
         exact = i_ss * (1.0 - np.exp(-d.time / tau))
         worst = max(worst, abs(drive.current(d)[0] - exact) / i_ss)
     return float(worst)
+
+
+@experiment(SYSTEM, "velocity_estimator", title="The text's velocity estimator (eqs. 4.10-4.11) instead of the measured velocity",
+            reproduces="ch. IV.C", source=SOURCE, cost_s=2)
+def exp_velocity_estimator(ctx: ExperimentContext) -> ExperimentResult:
+    """The listings reset Ċ to the integrated motor velocity; the text estimates it from positions."""
+    res = ExperimentResult(f"{SYSTEM}.velocity_estimator", SYSTEM, "Velocity estimator variant", "ch. IV.C, eqs. 4.10-4.11")
+    mv, ref = run(AS_RUN, velocity="estimator"), reference_run(AS_RUN, velocity="estimator")
+    base = metrics(run(AS_RUN))
+    res.metrics = {"estimator": metrics(mv), "measured": base, "estimator_dsl_replay": metrics(ref)}
+    cv = compare_moves(mv, ref)
+    res.crossval["estimator: MuJoCo vs DSL replay max |ΔCR| / stroke"] = {
+        "max_error": max(cv["max_position_diff_fraction_of_stroke"]), "tolerance": 0.01, "unit": "-"}
+    res.notes.append("No published number: the text describes the estimator but the listings use the measured "
+                     "velocity. With it the 2 % settling times are unchanged and the steady-state chatter grows "
+                     f"to {max(res.metrics['estimator']['steady_state_error']):.1e} in.")
+    if ctx.plots:
+        paths = plot_move(mv, _fig_dir(ctx), "velocity_estimator", "velocity estimator (eqs. 4.10-4.11)", ref=ref)
+        res.figure(paths[1], "Step response with the velocity estimator of eqs. 4.10-4.11 (no thesis figure)")
+    return res
