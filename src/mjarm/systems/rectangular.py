@@ -548,12 +548,16 @@ def run_cli(args) -> dict:
     return out
 
 
+def _ms(t: float) -> str:
+    return "not reached (the 1e-4 in band is not held within the run)" if not np.isfinite(t) else f"{t * 1e3:.2f} ms"
+
+
 def summarize(out: dict) -> str:
     m = out["metrics"]
     f = lambda xs, k=1e3: ", ".join(f"{a}={x * k:.2f}" for a, x in zip(AXES, xs))  # noqa: E731
     return (f"rectangular arm, params {out['params']['set']}, load {out['params']['load']:g} oz·s²/in, "
             f"gravity {'on' if out['params']['gravity'] else 'off'}\n"
-            f"  move time {m['move_time_s'] * 1e3:.2f} ms (nan: the 1e-4 in band is not held within the run; axis order {' '.join(m['axis_order'])})\n"
+            f"  move time {_ms(m['move_time_s'])} (axis order {' '.join(m['axis_order'])})\n"
             f"  2% settling [ms]: {f(m['settle_time_s'])}\n"
             f"  overshoot [in]: {', '.join(f'{a}={x:.2e}' for a, x in zip(AXES, m['overshoot']))}\n"
             f"  steady-state error band [in]: {', '.join(f'{a}={x:.1e}' for a, x in zip(AXES, m['steady_state_error']))}")
