@@ -261,3 +261,30 @@ def crossing_frequency(t, angle, centre: float):
         return float("nan"), len(idx)
     tc = t[idx] - y[idx] * (t[idx + 1] - t[idx]) / (y[idx + 1] - y[idx])
     return float((len(tc) - 1) / (tc[-1] - tc[0])), len(tc)
+
+
+def batch_swing(a1_0, *, Ipa, mpgl, Imc, kt, R, L, duration, h=1e-3, record_every=1, volts=0.0):
+    """Vectorised RK4 trajectories of α1 (shape (k, n)) from rest at a1_0 with constant voltage.
+
+    Used for the free-swing frequency over the whole appendix grid (one column per configuration).
+    """
+    a1_0 = np.asarray(a1_0, float)
+    x = np.zeros((5,) + a1_0.shape)
+    x[0] = a1_0
+
+    def f(x):
+        T = kt * x[4]
+        a1dd = (mpgl * np.sin(x[0]) - T) / Ipa
+        return np.stack([x[2], x[3], a1dd, T / Imc - a1dd, (volts - R * x[4] - kt * x[3]) / L])
+
+    n = int(round(duration / h))
+    out = [x[0].copy()]
+    for k in range(1, n + 1):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        if k % record_every == 0:
+            out.append(x[0].copy())
+    return np.arange(len(out)) * h * record_every, np.array(out)

@@ -471,3 +471,183 @@ def linear_hanging_frequency(c: ref.Constants) -> float:
     A, _ = ref.linear_model(c, about="hanging")
     ev = np.linalg.eigvals(A)
     return float(np.max(np.abs(ev.imag)) / (2 * math.pi))
+
+
+def grid_swing_frequencies(p: ParamSet = AS_RUN) -> dict:
+    """Free-swing frequency (reference, zero crossings and the appendix-C DFT) over the whole grid."""
+    kap, mws = grid_axes(p)
+    K, MW = np.meshgrid(kap, mws, indexing="ij")
+    c = constants(p)
+    mm = 2 * MW.ravel()
+    Ipa = ((c.beta ** 2 + c.mu) * c.mr * c.l ** 2 + c.nu * c.mr * c.r ** 2 + c.me * c.l ** 2
+           + c.c_rr * mm * c.Rr ** 2 + 2 * mm * c.l ** 2)
+    mp = c.mr * c.beta + c.gamma * (mm + 2 * MW.ravel() + c.me)
+    Fs, L = p.v("Fs"), int(p.v("L_dft"))
+    t, a1 = ref.batch_swing(np.full(K.size, p.si("a0_swing")), Ipa=Ipa, mpgl=mp * c.g * c.l, Imc=c.tau * mm * c.Rr ** 2,
+                            kt=K.ravel() * c.Km, R=c.R, L=c.L, duration=(L - 1) / Fs, h=2.5e-3, record_every=1)
+    every = int(round(1 / (Fs * 2.5e-3)))
+    f_dft = np.array([ref.report_dft(np.degrees(a1[::every, i]), Fs=Fs, L=L)[2] for i in range(K.size)])
+    f_cross = np.array([ref.crossing_frequency(t, a1[:, i], math.pi)[0] for i in range(K.size)])
+    return {"kappa": kap, "mw": mws, "f_dft": f_dft.reshape(K.shape), "f_cross": f_cross.reshape(K.shape)}
+
+
+# ----------------------------------------------------------------------------------------------
+# Experiments
+# ----------------------------------------------------------------------------------------------
+def _dft_bin(p: ParamSet) -> float:
+    """Spacing of the appendix-C frequency axis f = Fs/2·linspace(0, 1, NFFT/2) [Hz]."""
+    nfft = 1 << int(math.ceil(math.log2(int(p.v("L_dft")))))
+    return p.v("Fs") / 2 / (nfft // 2 - 1)
+
+
+@experiment(SYSTEM, "free_swing", title="Free swing at 0 V from 160°: frequency by the report's DFT and finer",
+            reproduces="seed 003 sec. 3, figs 10-12, appendix C", source=SOURCE, quick=True, cost_s=8.0)
+def exp_free_swing(ctx: ExperimentContext) -> ExperimentResult:
+    from .. import plots
+    t0 = time.perf_counter()
+    p = AS_RUN
+    res = ExperimentResult(f"{SYSTEM}.free_swing", SYSTEM, "Free swing at 0 V (terminals shorted) from 160°",
+                           "seed 003 sec. 3, figs 10-12, appendix C")
+    c = constants(p)
+    x0 = [p.si("a0_swing"), 0.0, 0.0, 0.0, 0.0]
+    runs = {name: free_swing(p, integrator=name) for name in ("euler", "implicitfast", "rk4")}
+    eu = runs["euler"]
+    xr = ref.integrate(c, x0, eu["t"])                        # DOP853, rtol 1e-11
+    f_ref_cross = ref.crossing_frequency(eu["t"], xr[:, 0], math.pi)[0]
+    _, amp_ref, f_ref_dft = ref.report_dft(np.degrees(xr[:: eu["every"], 0]), Fs=p.v("Fs"), L=int(p.v("L_dft")))
+    f_lin = linear_hanging_frequency(c)
+    fine = [r["f_cross"] for r in runs.values()] + [f_ref_cross]
+    spread = (max(fine) - min(fine)) / min(fine)
+    bin_hz = _dft_bin(p)
+    band = grid_swing_frequencies(p) if not ctx.quick else None
+    # diagnostic (not a fit): the report's mp without the perpendicular pair 2·mw
+    c_nop = dataclasses.replace(c)
+    mp_nop = c.mr * c.beta + c.gamma * (c.mm + c.me)
+    f_nop = math.sqrt(mp_nop * c.g * c.l / c.Ipa) / (2 * math.pi)
+    res.crossval["swing_alpha1_mujoco_vs_reference"] = {
+        "max_error": float(np.max(np.abs(eu["x"][:, 0] - xr[:, 0]))), "tolerance": 2e-3, "unit": "rad"}
+    res.crossval["swing_frequency_integrator_spread"] = {"max_error": spread, "tolerance": 1e-3, "unit": "relative"}
+    src = "seed 003, sec. 3 / fig. 12"
+    res.add(Comparison(f"{SYSTEM}.free_swing.f_dft_simulink", SOURCE, src,
+                       "free-swing frequency, appendix-C DFT (Fs = 20 Hz, L = 401), vs Simulink", "Hz",
+                       0.74, eu["f_dft"], atol=bin_hz / 2, errata="E003-02",
+                       note=f"κ = {c.kappa:g}, mw = {c.mw:g} kg; DFT bin {bin_hz:.4f} Hz; reference DFT {f_ref_dft:.4f} Hz"))
+    res.add(Comparison(f"{SYSTEM}.free_swing.f_fine_simulink", SOURCE, src,
+                       "free-swing frequency, interpolated zero crossings (2 kHz record), vs Simulink", "Hz",
+                       0.74, eu["f_cross"], rtol=0.02, errata="E003-02",
+                       note=f"reference {f_ref_cross:.5f} Hz; small-amplitude linear model {f_lin:.5f} Hz"))
+    res.add(Comparison(f"{SYSTEM}.free_swing.f_fine_working_model", SOURCE, src,
+                       "free-swing frequency, zero crossings, vs Working Model 2D", "Hz",
+                       0.78, eu["f_cross"], rtol=0.02, errata="E003-02"))
+    res.add(Comparison(f"{SYSTEM}.free_swing.solver_difference", SOURCE, "seed 003, sec. 3 and 5.1",
+                       "relative frequency difference attributable to the integrator", "-",
+                       0.05, spread, rtol=0.5, errata="E003-03",
+                       note="report: '5% higher', blamed on ode45 vs Kutta-Merson; here Euler, implicitfast, "
+                            "RK4 (MuJoCo) and DOP853 (scipy) agree; 0.74 and 0.78 Hz are adjacent bins "
+                            f"({bin_hz:.4f} Hz apart) of the appendix-C DFT"))
+    res.metrics.update({"f_dft_hz": {k: r["f_dft"] for k, r in runs.items()},
+                        "f_cross_hz": {k: r["f_cross"] for k, r in runs.items()},
+                        "f_reference_cross_hz": f_ref_cross, "f_reference_dft_hz": f_ref_dft,
+                        "f_linear_small_amplitude_hz": f_lin, "dft_bin_hz": bin_hz,
+                        "dft_resolution_1_over_T_hz": p.v("Fs") / p.v("L_dft"),
+                        "diagnostic_f_without_perpendicular_mass_hz": f_nop,
+                        "kappa": c.kappa, "mw_kg": c.mw})
+    if band is not None:
+        res.metrics["grid_f_cross_hz_range"] = [float(band["f_cross"].min()), float(band["f_cross"].max())]
+        res.metrics["grid_f_dft_hz_range"] = [float(band["f_dft"].min()), float(band["f_dft"].max())]
+    res.notes.append("0 V is read as terminals shorted: back-EMF current brakes the wheel relative to the rod.")
+    if ctx.plots:
+        out = Path(ctx.out_dir)
+        fig, axes = plots.new_figure(2, 1, figsize=(7.0, 6.0),
+                                     title=f"free swing from 160°, 0 V, κ = {c.kappa:g}, mw = {c.mw:g} kg")
+        ax = axes[0, 0]
+        ax.plot(eu["t"], np.degrees(eu["x"][:, 0]) - 180, color=plots.COLORS["motor"], label="MuJoCo (Euler)")
+        ax.plot(eu["t"], np.degrees(xr[:, 0]) - 180, "--", color=plots.COLORS["reference"], label="reference (DOP853)")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("α1 − 180 [deg]")
+        ax.set_title("cf. seed 003 figs 10-11", fontsize=9)
+        ax.legend()
+        ax = axes[1, 0]
+        ax.plot(eu["f"], eu["amp"], marker=".", color=plots.COLORS["motor"], label="MuJoCo, appendix-C DFT")
+        ax.plot(eu["f"], amp_ref, "--", color=plots.COLORS["reference"], label="reference, appendix-C DFT")
+        for fv, lab in ((0.74, "report: Simulink 0.74 Hz"), (0.78, "report: WM2D 0.78 Hz")):
+            ax.axvline(fv, color=plots.COLORS["command"], lw=0.8, ls=":" if fv > 0.75 else "-")
+            ax.text(fv, ax.get_ylim()[1] * 0.9 if fv < 0.75 else ax.get_ylim()[1] * 0.75, lab, fontsize=7)
+        ax.set_xlim(0, 3)
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel("|Y(f)| [deg]")
+        ax.set_title("single-sided amplitude spectrum (cf. seed 003 fig. 12)", fontsize=9)
+        ax.legend(loc="center right")
+        res.figure(plots.save(fig, out / "pogo_free_swing.png"),
+                   "Free swing at 0 V from 160° (cf. seed 003 figs 10-12): time history and the appendix-C spectrum")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "feasibility", title="Largest recoverable initial angle over gear ratio and wheel mass",
+            reproduces="seed 003 sec. 2.1/2.4, figs 7-8, appendix A2", source=SOURCE, cost_s=30.0)
+def exp_feasibility(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = ExperimentResult(f"{SYSTEM}.feasibility", SYSTEM, "Feasibility: largest initial angle from which full "
+                           "voltage brings the rod upright", "seed 003 sec. 2.1/2.4, figs 7-8, appendix A2")
+    p = AS_RUN
+    kap, mws = grid_axes(p)
+    grid = GridRollout(p, kap, mws)
+    try:
+        mj24 = feasibility_map(p, volts=PUBLISHED.si("V_feas"), fine_deg=0.05, grid=grid)
+        mj12 = feasibility_map(p, volts=p.si("V_feas"), fine_deg=None, grid=grid)
+    finally:
+        grid.close()
+    rf24 = feasibility_map(p, volts=PUBLISHED.si("V_feas"), engine="reference", fine_deg=0.01)
+    rf12 = feasibility_map(p, volts=p.si("V_feas"), engine="reference", fine_deg=0.01)
+    wide = feasibility_map(PUBLISHED, engine="reference", fine_deg=0.01) if not ctx.quick else None
+    step = p.v("a_hi") / 2 ** 8
+    d_coarse = np.abs(mj24["max_angle_deg"] - rf24["max_angle_deg"])
+    res.crossval["feasibility_coarse_map_mujoco_vs_reference"] = {
+        "max_error": float(d_coarse.max()), "tolerance": step, "unit": "deg",
+        "cells_differing": int(np.count_nonzero(d_coarse))}
+    res.crossval["feasibility_fine_map_mujoco_vs_reference"] = {
+        "max_error": float(np.max(np.abs(mj24["fine_angle_deg"] - rf24["fine_angle_deg"]))), "tolerance": 0.1,
+        "unit": "deg"}
+    src = "seed 003, sec. 2.1 ('maximum angle of 8 degrees') and figs 7-8"
+    b12, b24 = mj12["max_angle_best"], mj24["max_angle_best"]
+    res.add(Comparison(f"{SYSTEM}.feasibility.max_angle", SOURCE, src,
+                       "largest recoverable initial angle, appendix bisection (0.5°)", "deg", 8.0,
+                       b12["angle_deg"], b24["angle_deg"], atol=0.5, errata="E003-04",
+                       note=f"as-run = the listing's Vm = 12 V step; text params = 24 V; the report's 'about 8°' lies "
+                            f"between; fine bisection at 24 V: {mj24['fine_angle_best']['angle_deg']:.3f}° (MuJoCo), "
+                            f"{rf24['fine_angle_best']['angle_deg']:.3f}° (reference)"))
+    fb = rf24["fine_angle_best"]
+    res.add(Comparison(f"{SYSTEM}.feasibility.best_ratio", SOURCE, "seed 003, sec. 2.4 / fig. 7",
+                       "inertia ratio Imc/Ipa at the maximum (fine bisection, 24 V)", "-", 0.02,
+                       mj24["fine_angle_best"]["ratio"], fb["ratio"], atol=0.0025,
+                       note="the surface is flat near its top (within 0.2° over a wide band); the argmax is "
+                            "ill-conditioned: second value = reference"))
+    res.add(Comparison(f"{SYSTEM}.feasibility.best_gear", SOURCE, "seed 003, sec. 2.4 / fig. 8",
+                       "gear ratio at the maximum (fine bisection, 24 V)", "-", [7.0, 10.0],
+                       mj24["fine_angle_best"]["kappa"], fb["kappa"],
+                       note="source value is the band 'between 7 and 10'"))
+    if wide is not None:
+        wb = wide["fine_angle_best"]
+        res.add(Comparison(f"{SYSTEM}.feasibility.best_gear_text_range", SOURCE, "seed 003, sec. 2.4",
+                           "gear ratio at the maximum over the text's range κ = 1..40 (reference, 24 V)", "-",
+                           [7.0, 10.0], wb["kappa"], note=f"max {wb['angle_deg']:.3f}° at mw = {wb['mw']:g} kg"))
+        res.metrics["text_range_best"] = wb
+    res.metrics.update({
+        "mujoco_24V": {"best_coarse": b24, "best_fine": mj24["fine_angle_best"], "runtime_s": mj24["runtime_s"],
+                       "physics_steps": mj24["physics_steps"], "simulations": mj24["simulations"]},
+        "mujoco_12V": {"best_coarse": b12, "runtime_s": mj12["runtime_s"], "physics_steps": mj12["physics_steps"]},
+        "reference_24V": {"best_coarse": rf24["max_angle_best"], "best_fine": rf24["fine_angle_best"]},
+        "reference_12V": {"best_coarse": rf12["max_angle_best"], "best_fine": rf12["fine_angle_best"]},
+        "kappa": kap, "mw_kg": mws, "ratio": mj24["ratio"],
+        "map_24V_fine_deg": mj24["fine_angle_deg"], "map_24V_coarse_deg": mj24["max_angle_deg"],
+        "map_12V_coarse_deg": mj12["max_angle_deg"], "duration_s": FEAS_DURATION})
+    if ctx.plots:
+        out = Path(ctx.out_dir)
+        for fm, stem, what in ((mj24, "pogo_feasibility_24V", "24 V (text)"),
+                               (mj12, "pogo_feasibility_12V", "12 V (listing's Vm)")):
+            s, sides = plot_feasibility(fm, out, stem)
+            res.figure(s, f"Largest recoverable angle over inertia ratio and gear ratio, {what} (cf. seed 003 fig. 7)")
+            res.figure(sides, f"Side views of the surface, {what} (cf. seed 003 figs 7-8)")
+    res.runtime_s = time.perf_counter() - t0
+    return res
