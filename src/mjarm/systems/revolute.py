@@ -369,3 +369,192 @@ def compare_moves(a: Move, b: Move) -> dict:
     return {"max_position_diff_fraction_of_stroke": dpos.tolist(),
             "settle_time_diff_s": (np.array(ma["settle_time_s"]) - np.array(mb["settle_time_s"])).tolist(),
             "move_time_diff_s": ma["move_time_s"] - mb["move_time_s"]}
+
+
+# ----------------------------------------------------------------------------------------------
+# Critical load (bisection, probes in parallel processes)
+# ----------------------------------------------------------------------------------------------
+CRITERION = (f"critical load = the largest payload for which no joint overshoots its command by more than "
+             f"{OVERSHOOT_CRITERION_RAD:g} rad (0.1 % of the 1 rad step; unloaded overshoot ≤ 1e-4 rad) — the "
+             f"thesis' onset of overshoot ('JOINT1 catches the commanded curve just at the commanded position', "
+             f"ch. IX.B.1.a), bisection to ±0.001 oz·s²/in")
+CRITERION_CARRY = (f"maximum load = the largest payload for which every joint settles (2 % band) within the run and "
+                   f"none overshoots by more than {OVERSHOOT_CRITERION_RAD:g} rad ('all joints capable to follow the "
+                   f"commanded curve immediately after they catch it', ch. IX.B.2.a), bisection to ±0.001 oz·s²/in")
+
+
+def _fails(args) -> bool:
+    p, load, gravity, targets, duration, engine, kind, listing = args
+    if engine == "mujoco":
+        mv = run(p, load=load, gravity=gravity, targets=targets, duration=duration)
+    else:
+        mv = reference_run(p, load=load, gravity=gravity, targets=targets, duration=duration, record_every=5,
+                           **(listing or {}))
+    m = metrics(mv)
+    over = max(m["overshoot"]) > OVERSHOOT_CRITERION_RAD
+    if kind == "carry":
+        return over or not np.all(np.isfinite(m["settle_time_s"])) or max(m["settle_time_s"]) > duration - 0.02
+    return over
+
+
+def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=None, lo: float = 0.0,
+                  hi: float = 0.4, tol: float = 0.001, probes: int = 2, engine: str = "mujoco",
+                  kind: str = "overshoot", duration: float | None = None, listing: dict | None = None,
+                  pool=None) -> dict:
+    """k-section for the load where the run first fails the criterion (``kind``: "overshoot" or "carry").
+
+    ``probes`` loads are tried per round, in parallel processes; returns ``{"critical_load",
+    "bracket", "criterion", "evaluations", "wall_time_s"}``.
+    """
+    if kind not in ("overshoot", "carry"):
+        raise ParameterError("kind", kind, "'overshoot' or 'carry'")
+    if engine not in ("mujoco", "reference"):
+        raise ParameterError("engine", engine, "'mujoco' or 'reference'")
+    duration = duration or (1.0 if gravity else DURATION)
+    t0 = time.perf_counter()
+    nev = 0
+    own = pool is None and probes > 1
+    if own:
+        pool = ProcessPoolExecutor(probes)
+    mk = lambda x: (p, float(x), gravity, targets, duration, engine, kind, listing)  # noqa: E731
+    try:
+        if not _fails(mk(hi)):
+            return {"critical_load": None, "criterion": CRITERION if kind == "overshoot" else CRITERION_CARRY,
+                    "evaluations": 1, "wall_time_s": time.perf_counter() - t0, "note": f"no failure up to {hi}"}
+        nev = 1
+        while hi - lo > tol:
+            loads = np.linspace(lo, hi, probes + 2)[1:-1]
+            res = list(pool.map(_fails, [mk(x) for x in loads])) if pool else [_fails(mk(x)) for x in loads]
+            nev += len(res)
+            for x, bad in zip(loads, res):
+                if bad:
+                    hi = float(x)
+                    break
+                lo = float(x)
+    finally:
+        if own:
+            pool.shutdown()
+    return {"critical_load": round(0.5 * (lo + hi), 4), "bracket": [lo, hi],
+            "criterion": CRITERION if kind == "overshoot" else CRITERION_CARRY, "evaluations": nev,
+            "wall_time_s": time.perf_counter() - t0, "engine": engine, "params": p.name, "gravity": gravity}
+
+
+def holding_limit_load(p: ParamSet) -> float:
+    """Largest payload the shoulder can hold at θ2 = θ3 = 0 with full voltage at stall:
+    Kt·Vsat/R = G2 = (m2 + m3 + L)·g·d2 + (m3 + L)·g·d3  →  L [oz·s²/in] (ch. VII G2 with LOAD in m3)."""
+    stall = p.v("Kt") * p.v("Vsat") / p.v("R")
+    g, d2, d3 = p.v("g"), p.v("d2"), p.v("d3")
+    g2_0 = (p.v("m2") + p.v("m3")) * g * d2 + p.v("m3") * g * d3
+    return (stall - g2_0) / (g * (d2 + d3))
+
+
+# ----------------------------------------------------------------------------------------------
+# Beyond the thesis (ch. X): the JOINT3 delay that removes JOINT2's reverse motion
+# ----------------------------------------------------------------------------------------------
+def _curve_reach(a: float, ak1: float, e0: float) -> tuple[float, float, float]:
+    """Full acceleration ``a`` from rest into the curve v = AK1·sqrt(E): (t*, v*, move time)."""
+    v2 = ak1 ** 2 * e0 / (1.0 + ak1 ** 2 / (2.0 * a))
+    v = math.sqrt(v2)
+    t_star = v / a
+    e_star = e0 - v2 / (2.0 * a)
+    return t_star, v, t_star + 2.0 * math.sqrt(max(e_star, 0.0)) / ak1
+
+
+def choose_delay3(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False, targets=None,
+                  q0=(0.0, 0.0, 0.0), margin: float = 1.25) -> dict:
+    """The JOINT3 step delay that removes JOINT2's reverse motion without lengthening the move.
+
+    From the initial orientation q0 and the commanded steps (signs s2, s3), with the stall torque
+    τs = Kt·Vsat/R and the coupled equations 7.4-7.5 at q0 (velocities ≈ 0 at the start):
+
+    * JOINT2 alone (JOINT3 waiting): a2 = (s2·τs − G2)/J2,  J2 = D22 + Jm;
+    * during JOINT3's full-acceleration burst both saturate: [J2 D23; D32 J3]·[θ̈2 θ̈3] = [s2τs − G2, s3τs − G3];
+      the burst lasts t3* (JOINT3 reaching its curve, :func:`_curve_reach` with the coupled θ̈3);
+    * if s2·θ̈2 < 0 the burst costs JOINT2 the velocity Δv = |θ̈2|·t3*; JOINT2 must already have it:
+      delay = margin·Δv/|a2| (margin 1.25 for back-emf, the armature lag and the posture change);
+    * the move is not lengthened if delay + T3 ≤ T2 (ideal move times of the curve follower).
+
+    Returns ``{"delay3_s", "feasible", "reason", ...}`` (delay 0 when no reverse motion is predicted).
+    """
+    targets = _targets(p, targets)
+    cst = reference_constants(p, load=load, gravity=gravity)
+    from ..reference.revolute_dsl import coefficients
+    c = coefficients(np.asarray(q0, float), cst, "cos")
+    jm = p.v("Jm")
+    taus = p.v("Kt") * p.v("Vsat") / p.v("R")
+    s = np.sign(targets - np.asarray(q0))
+    s[s == 0] = 1.0
+    J2, J3, D23, D32 = float(c["D22"]) + jm, float(c["D33"]) + jm, float(c["D23"]), float(c["D32"])
+    G2, G3 = float(c["G2"]), float(c["G3"])
+    a2 = (s[1] * taus - G2) / J2
+    det = J2 * J3 - D23 * D32
+    r2, r3 = s[1] * taus - G2, s[2] * taus - G3
+    acc2 = (r2 * J3 - D23 * r3) / det
+    acc3 = (J2 * r3 - D32 * r2) / det
+    km = [p.v("Km1"), p.v("Km2"), p.v("Km3")]
+    ak1 = [math.sqrt(2 * k * p.v("Vsat")) * p.v("K1") for k in km]
+    e = np.abs(targets - np.asarray(q0))
+    t3s, v3s, T3 = _curve_reach(abs(acc3), ak1[2], e[2])
+    out = {"a2_alone": a2, "acc2_burst": acc2, "acc3_burst": acc3, "t3_burst_s": t3s, "q0": list(q0)}
+    if s[1] * a2 <= 0:
+        return {**out, "delay3_s": 0.0, "feasible": False,
+                "reason": "JOINT2 cannot accelerate against gravity even alone (G2 ≥ stall torque): no delay helps"}
+    _, _, T2 = _curve_reach(abs(a2), ak1[1], e[1])
+    if s[1] * acc2 >= 0:
+        return {**out, "delay3_s": 0.0, "feasible": True, "reason": "no reverse motion predicted", "T2_s": T2, "T3_s": T3}
+    dv = abs(acc2) * t3s
+    delay = margin * dv / abs(a2)
+    feasible = delay + T3 <= T2
+    return {**out, "delay3_s": float(delay), "feasible": bool(feasible), "T2_s": T2, "T3_s": T3,
+            "reason": "delay + T3 ≤ T2: the move is not lengthened" if feasible else
+            "delay + T3 > T2: removing the reverse motion would lengthen the move"}
+
+
+# ----------------------------------------------------------------------------------------------
+# Plots: the thesis' three per experiment (phase plane, step response, error vs time), rad and rad/s
+# ----------------------------------------------------------------------------------------------
+def plot_move(mv: Move, out_dir: Path, stem: str, title: str, *, ref: Move | None = None) -> list[Path]:
+    from ..plots import AXIS_COLORS, COLORS, new_figure, save
+    out_dir = Path(out_dir)
+    paths = []
+    eng = "MuJoCo" if mv.meta.get("engine") == "mujoco" else "DSL replay"
+    fig, ax = new_figure(3, 1, title=f"Phase plane (Ċ, ĊR, Ẋ vs CR) — {title}", figsize=(6.5, 7.5))
+    for i, j in enumerate(JOINTS):
+        x = ax[i, 0]
+        x.plot(mv.cr[:, i], mv.cdot[:, i], color=COLORS["model"], lw=0.8, label=f"C{i + 1}DT (model)")
+        x.plot(mv.cr[:, i], mv.crdot[:, i], color=COLORS["motor"], label=f"CR{i + 1}DT (arm, {eng})")
+        x.plot(mv.cr[:, i], mv.xdot[:, i], color=COLORS["command"], ls="--", label=f"X{i + 1}DOT (commanded)")
+        if ref is not None:
+            x.plot(ref.cr[:, i], ref.crdot[:, i], color=COLORS["reference"], ls=":", label="CRDT (DSL replay)")
+        x.set_xlabel(f"CR{i + 1} (rad)")
+        x.set_ylabel(f"JOINT{i + 1} ({j}) (rad/s)")
+        x.legend(loc="upper right")
+    paths.append(save(fig, out_dir / f"{stem}_phase.png"))
+    fig, ax = new_figure(3, 1, title=f"Step response (C, CR, RR vs time) — {title}", figsize=(6.5, 7.5), sharex=True)
+    for i, j in enumerate(JOINTS):
+        x = ax[i, 0]
+        x.plot(mv.t, mv.c[:, i], color=COLORS["model"], lw=0.8, label=f"C{i + 1} (model)")
+        x.plot(mv.t, mv.cr[:, i], color=COLORS["motor"], label=f"CR{i + 1} (arm, {eng})")
+        x.plot(mv.t, mv.r[:, i], color=COLORS["command"], ls="--", label=f"RR{i + 1} (command)")
+        if ref is not None:
+            x.plot(ref.t, ref.cr[:, i], color=COLORS["reference"], ls=":", label="CR (DSL replay)")
+        x.set_ylabel(f"JOINT{i + 1} (rad)")
+        x.legend(loc="lower right")
+    ax[2, 0].set_xlabel("time (s)")
+    paths.append(save(fig, out_dir / f"{stem}_step.png"))
+    fig, ax = new_figure(1, 1, title=f"Error vs time — {title}")
+    for i in range(3):
+        ax[0, 0].plot(mv.t, mv.error[:, i], color=AXIS_COLORS[i], label=f"E{i + 1} = RR{i + 1} − CR{i + 1}")
+    ax[0, 0].set_xlabel("time (s)")
+    ax[0, 0].set_ylabel("error (rad)")
+    ax[0, 0].legend()
+    paths.append(save(fig, out_dir / f"{stem}_error.png"))
+    return paths
+
+
+def render_move(mv: Move, path, p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False,
+                time_scale: float = 5.0) -> dict:
+    from ..render import render_states
+    arm = build(p, load=load, gravity=gravity)
+    return render_states(arm.model, mv.t, mv.cr, path, camera="overview", time_scale=time_scale,
+                         label=f"revolute arm, load {load:g}")
