@@ -55,15 +55,15 @@ class DCMotorDrive:
         self._hi = self._lo + len(self.ids)
 
     def apply(self, data: mujoco.MjData, volts: np.ndarray) -> None:
-        """Set terminal voltages [V], shape (n,)."""
+        """Set terminal voltages [V], shape (n,) (or (nsim, n) on batched data)."""
         if self._contiguous:
-            np.multiply(volts, self.scale, out=data.ctrl[self._lo:self._hi])
+            np.multiply(volts, self.scale, out=data.ctrl[..., self._lo:self._hi])
         else:
-            data.ctrl[self.ids] = volts * self.scale
+            data.ctrl[..., self.ids] = volts * self.scale
 
     def current(self, data: mujoco.MjData) -> np.ndarray:
         """Armature currents [A], shape (n,) (the dcmotor activation, unscaled)."""
-        return data.act[self.act_adr] * self.inv_scale
+        return data.act[..., self.act_adr] * self.inv_scale
 
     state = current
 

@@ -31,7 +31,8 @@ class JointEncoders:
     """Motor-shaft angle and rate through each actuator's joint transmission: θ = gear·q.
 
     Reads ``qpos``/``qvel`` (the state at the current time); ``data.actuator_length`` would be one
-    step stale after ``mj_step``.
+    step stale after ``mj_step``.  Works on an ``MjData`` (arrays (n,)) and on anything with batched
+    ``qpos``/``qvel`` of shape (nsim, nq) (e.g. :class:`mjarm.batch.BatchData`), giving (nsim, n).
     """
 
     def __init__(self, model: mujoco.MjModel, actuator_names):
@@ -44,125 +45,159 @@ class JointEncoders:
         self.gear = model.actuator_gear[ids, 0].copy()
 
     def angle(self, data) -> np.ndarray:
-        return data.qpos[self.qadr] * self.gear
+        return data.qpos[..., self.qadr] * self.gear
 
     def rate(self, data) -> np.ndarray:
-        return data.qvel[self.dadr] * self.gear
+        return data.qvel[..., self.dadr] * self.gear
 
 
 class CurveFollower:
-    """The adaptive curve-following joint drive, for n joints.
+    """The adaptive curve-following joint drive, for n joints (and optionally nsim simulations).
 
     Args:
         drive: an actuator drive with ``apply(data, volts)`` (e.g. :class:`mjarm.actuators.DCMotorDrive`).
         encoders: :class:`JointEncoders` (motor angle and rate).
-        km0: initial model gains Km [rad/(V·s²)], shape (n,).
-        command: target motor angles R [rad], shape (n,), or a callable ``command(t) -> (n,)``.
+        km0: initial model gains Km [rad/(V·s²)], shape (n,) or (nsim, n) for a batch.
+        command: target motor angles R [rad], broadcastable to km0's shape, or a callable
+            ``command(t) -> array``; a callable should return the *same array object* while the
+            command does not change (it is compared by identity first, by value only otherwise).
         vsat: amplifier saturation [V]; k1: curve constant K1; k2: amplifier gain K2;
         k: model velocity feedback gain K; t_sample: sampling interval T [s];
         velocity: "measured" or "estimator".
         new_move_on_command_change: a change of R starts a new move (False: a disturbance pulse on
             the command, as in App. D, leaves N, the switch flag and Km alone).
+
+    Per-step cost: about 15 in-place numpy calls, no allocation; the sample (every T) allocates.
     """
 
     def __init__(self, drive, encoders: JointEncoders, *, km0, command, vsat=150.0, k1=0.6, k2=1.0e4,
                  k=1.0, t_sample=2.5e-4, velocity="measured", new_move_on_command_change=True):
         self.drive, self.enc = drive, encoders
         self.km0 = np.array(km0, float)
-        n = self.km0.shape[0]
         for name, val in (("vsat", vsat), ("k1", k1), ("k2", k2), ("k", k), ("t_sample", t_sample)):
             check_finite_number(name, val, lo=0.0, lo_open=True)
-        for i, km in enumerate(self.km0):
+        for i, km in enumerate(self.km0.ravel()):
             check_finite_number(f"km0[{i}]", km, lo=0.0, lo_open=True)
         if velocity not in ("measured", "estimator"):
             raise ParameterError("velocity", velocity, "'measured' or 'estimator'")
         self.vsat, self.k1, self.k2, self.k, self.T = float(vsat), float(k1), float(k2), float(k), float(t_sample)
         self.velocity = velocity
         self.new_move_on_command_change = bool(new_move_on_command_change)
-        self.a_k1 = np.sqrt(2.0 * self.km0 * self.vsat) * self.k1       # A·K1, eq. 3.12
-        self._command = command if callable(command) else (lambda t, r=np.array(command, float): r)
-        self.n = n
+        self.a_k1 = np.sqrt(2.0 * self.km0 * self.vsat) * self.k1       # A·K1, eq. 3.12 (fixed from Km0)
+        self._k2_a_k1 = self.k2 * self.a_k1
+        self._k2_k = self.k2 * self.k
+        self._dynamic = callable(command)
+        shape = self.km0.shape
+        self.shape = shape
+        if self._dynamic:
+            self._command = command
+        else:
+            fixed = np.broadcast_to(np.asarray(command, float), shape).copy()
+            self._command = lambda t: fixed
         # state (preallocated; updated in place on the hot path)
-        self.c = np.zeros(n); self.cdot = np.zeros(n); self.km = self.km0.copy()
-        self.xdot = np.zeros(n); self.v = np.zeros(n); self.rth = np.zeros(n)
-        self.switched = np.zeros(n, bool)
-        self._cr0 = np.zeros(n); self._crprev = np.zeros(n); self._crprev2 = np.zeros(n)
-        self._vest = np.zeros(n)
-        self._e = np.zeros(n); self._tmp = np.zeros(n)
-        self._nsamp = 0; self._t_next = 0.0; self._t_move = 0.0
+        z = lambda: np.zeros(shape)  # noqa: E731
+        self.c, self.cdot, self.km, self.v, self.rth = z(), z(), self.km0.copy(), z(), z()
+        self.switched = np.zeros(shape, bool)
+        self._cr0, self._crprev, self._crprev2, self._vest = z(), z(), z(), z()
+        self._e, self._sq, self._tmp = z(), z(), z()
+        self._kmh, self._kmh2 = z(), z()
+        self._last_cmd = None
+        self._nsamp = 0
+        self._t_next = 0.0
+
+    @property
+    def xdot(self) -> np.ndarray:
+        """Commanded velocity Ẋ = sign(E)·A·K1·sqrt|E| of the last step (eq. 3.14) [rad/s]."""
+        return self._sq * self.a_k1
 
     # -- lifecycle -------------------------------------------------------------------------
     def reset(self, model, data) -> None:
         cr = self.enc.angle(data)
-        self.c[:] = cr; self.cdot[:] = self.enc.rate(data)
-        self.rth[:] = self._command(data.time)
-        self._start_move(data.time, cr)
+        self.c[...] = cr
+        self.cdot[...] = self.enc.rate(data)
+        self._last_cmd = self._command(float(data.time))
+        self.rth[...] = self._last_cmd
+        self._sq[...] = 0.0
+        self._h = model.opt.timestep
+        self._start_move(float(data.time), cr)
 
     def _start_move(self, t, cr):
-        self.km[:] = self.km0
-        self.switched[:] = False
-        self._cr0[:] = cr
+        self.km[...] = self.km0
+        self._gains()
+        self.switched[...] = False
+        self._cr0[...] = cr
         self._nsamp = 0
         self._t_next = t
-        self._t_move = t
+
+    def _gains(self):
+        h = self._h
+        np.multiply(self.km, h, out=self._kmh)
+        np.multiply(self.km, 0.5 * h * h, out=self._kmh2)
 
     # -- one physics step ---------------------------------------------------------------------
     def __call__(self, model, data) -> None:
         t = data.time
-        h = model.opt.timestep
-        rth = self._command(t)
-        if not np.array_equal(rth, self.rth):
-            self.rth[:] = rth
-            if self.new_move_on_command_change:
-                self._start_move(t, self.enc.angle(data))
+        if self._dynamic:
+            rth = self._command(t)
+            if rth is not self._last_cmd:
+                self._last_cmd = rth
+                if not np.array_equal(rth, self.rth):
+                    self.rth[...] = rth
+                    if self.new_move_on_command_change:
+                        self._start_move(t, self.enc.angle(data))
         if t >= self._t_next - 1e-9 * self.T:
             self._sample(data)
             self._t_next += self.T
-        # Ẋ = sign(E)·A·K1·sqrt|E|   (eq. 3.14)
+        tmp, v = self._tmp, self.v
+        # sign(E)·sqrt|E|, E = R − C   (eq. 3.14 without A·K1)
         e = np.subtract(self.rth, self.c, out=self._e)
-        np.sqrt(np.abs(e, out=self._tmp), out=self._tmp)
-        np.multiply(np.sign(e), self._tmp, out=self.xdot)
-        self.xdot *= self.a_k1
-        # V = LIMIT(-Vsat, Vsat, K2·(Ẋ − K·Ċ))
-        np.multiply(self.cdot, -self.k, out=self.v)
-        self.v += self.xdot
-        self.v *= self.k2
-        np.clip(self.v, -self.vsat, self.vsat, out=self.v)
-        # model C̈ = Km·V, exact over the step for V held
-        np.multiply(self.km, self.v, out=self._tmp)
-        self.c += self.cdot * h + (0.5 * h * h) * self._tmp
-        self.cdot += h * self._tmp
-        self.drive.apply(data, self.v)
+        np.abs(e, out=tmp)
+        np.sqrt(tmp, out=tmp)
+        np.copysign(tmp, e, out=self._sq)
+        # V = LIMIT(−Vsat, Vsat, K2·(Ẋ − K·Ċ))
+        np.multiply(self.cdot, -self._k2_k, out=v)
+        np.multiply(self._sq, self._k2_a_k1, out=tmp)
+        v += tmp
+        np.minimum(v, self.vsat, out=v)
+        np.maximum(v, -self.vsat, out=v)
+        # model C̈ = Km·V, integrated exactly over the step with V held
+        np.multiply(self.cdot, self._h, out=tmp)
+        self.c += tmp
+        np.multiply(v, self._kmh2, out=tmp)
+        self.c += tmp
+        np.multiply(v, self._kmh, out=tmp)
+        self.cdot += tmp
+        self.drive.apply(data, v)
 
     def _sample(self, data) -> None:
         cr = self.enc.angle(data)
         n = self._nsamp
         if self.velocity == "measured":
             crdot = self.enc.rate(data)
+        elif n == 0:
+            crdot = np.zeros(self.shape)
+        elif n == 1:
+            crdot = 2.0 * (cr - self._crprev) / self.T - self._vest                      # eq. 4.10
         else:
-            if n == 0:
-                crdot = np.zeros(self.n)
-            elif n == 1:
-                crdot = 2.0 * (cr - self._crprev) / self.T - self._vest                  # eq. 4.10
-            else:
-                prev = (cr - self._crprev2) / (2.0 * self.T)                              # eq. 4.11
-                crdot = 2.0 * (cr - self._crprev) / self.T - prev
+            prev = (cr - self._crprev2) / (2.0 * self.T)                                  # eq. 4.11
+            crdot = 2.0 * (cr - self._crprev) / self.T - prev
         if n > 0:
-            same_sign = np.sign(self.cdot) == np.sign(self.xdot)
-            switching = (np.abs(self.cdot) > np.abs(self.xdot)) & same_sign
+            xdot = self.xdot
+            switching = (np.abs(self.cdot) > np.abs(xdot)) & (np.sign(self.cdot) == np.sign(xdot))
             newly = switching & ~self.switched
             self.switched |= switching
             upd = ~self.switched
             if upd.any():
                 tn = n * self.T
-                km_est = 2.0 * np.abs(cr - self._cr0) / (self.vsat * tn * tn)             # eq. 4.9
-                self.km[upd] = km_est[upd]
+                km_est = 2.0 * np.abs(cr - self._cr0) / (self.vsat * tn * tn)                 # eq. 4.9
+                np.copyto(self.km, km_est, where=upd)
+                self._gains()
             if self.velocity == "estimator":
                 crdot = np.where(newly, self.cdot, crdot)     # switching-time correction (ch. IV.C)
-            self.c[:] = cr
-            self.cdot[:] = crdot
+            self.c[...] = cr
+            self.cdot[...] = crdot
         if self.velocity == "estimator":
-            self._vest[:] = crdot
-            self._crprev2[:] = self._crprev
-            self._crprev[:] = cr
+            self._vest[...] = crdot
+            self._crprev2[...] = self._crprev
+            self._crprev[...] = cr
         self._nsamp = n + 1
