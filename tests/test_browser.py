@@ -53,7 +53,7 @@ def fake_with_media(ctx):
     return r
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def chromium():
     exe = report.find_chromium()
     if exe is None:
@@ -64,19 +64,24 @@ def chromium():
     return exe
 
 
-@pytest.fixture
-def fake(tmp_path, monkeypatch):
-    monkeypatch.setenv("MJARM_ERRATA", str(tmp_path / "no_errata"))
-    registry.experiment(SYS, "media", title="fake media", reproduces="Fig. 1", source="seed 998 (Fake 2001)",
-                        quick=True)(fake_with_media)
-    yield
-    registry.EXPERIMENTS.pop(f"{SYS}.media", None)
+@pytest.fixture(scope="module")
+def page(chromium, tmp_path_factory):
+    """One report of the fake experiment, checked by ``reproduce`` itself in Chromium."""
+    root = tmp_path_factory.mktemp("browser")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MJARM_ERRATA", str(root / "no_errata"))
+        registry.experiment(SYS, "media", title="fake media", reproduces="Fig. 1",
+                            source="seed 998 (Fake 2001)", quick=True)(fake_with_media)
+        try:
+            doc = report.reproduce(root / "report", only=f"{SYS}.*", jobs=1, progress=False, browser=True)
+        finally:
+            registry.EXPERIMENTS.pop(f"{SYS}.media", None)
+    return root / "report", doc
 
 
-def test_page_loads_every_image_and_video(chromium, fake, tmp_path):
+def test_page_loads_every_image_and_video(page):
     from PIL import Image
-    out = tmp_path / "report"
-    doc = report.reproduce(out, only=f"{SYS}.*", jobs=1, progress=False, browser=True)
+    out, doc = page
     pc = doc["summary"]["page_check"]
     assert pc["error"] is None, pc
     assert pc["state"] == "loaded"                      # the page's check script ran
@@ -84,20 +89,20 @@ def test_page_loads_every_image_and_video(chromium, fake, tmp_path):
     assert pc["images"] == 2                            # the figure and the video poster
     assert pc["videos"] == 1 and pc["videos_loaded"] == 1
     assert pc["ok"] is True
-    shot = out / "screenshot.png"
+    shot = out / "screenshot.png"                       # saved beside the report
     assert pc["screenshot"] == str(shot.resolve()) and shot.is_file()
     img = np.asarray(Image.open(shot).convert("L"), dtype=float)
     assert img.std() > 5.0, "the screenshot is blank"
 
 
-def test_check_fails_on_broken_image_and_missing_file(chromium, fake, tmp_path):
-    out = tmp_path / "report"
-    report.reproduce(out, only=f"{SYS}.*", jobs=1, progress=False, browser=False, video=False)
-    ok = report.check_page(out / "index.html")
-    assert ok.ok and ok.images == 1 and ok.videos == 0, ok.as_json()
+def test_check_fails_on_broken_image_and_missing_file(page, tmp_path):
+    import shutil
+    out = tmp_path / "copy"
+    shutil.copytree(page[0], out)
     (out / SYS / "line.png").unlink()
     bad = report.check_page(out / "index.html")
     assert not bad.ok
     assert f"{SYS}/line.png" in bad.broken                          # marked by the page's own JS
     assert f"{SYS}/line.png" in bad.missing                         # and found missing on disk
     assert 'data-broken="1"' in bad.dom
+    assert bad.images == 2 and bad.videos_loaded == 1               # the rest still loads

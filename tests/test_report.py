@@ -72,20 +72,33 @@ FAKES = {"ok": (fake_ok, False), "quick": (fake_quick, True), "crash": (fake_cra
          "dies": (fake_dies, False)}
 
 
-@pytest.fixture
-def fakes(tmp_path, monkeypatch):
-    """Register the fake experiments (and a fake errata dir); unregister afterwards."""
-    errata = tmp_path / "errata"
-    errata.mkdir()
-    (errata / "zz_fake.md").write_text(f"# Fake errata\n\n## {ERRATUM}: the peak current\n\nThe source "
-                                       "prints **2 A**; the listing gives `3 A`.\n\n- one\n- two\n")
-    monkeypatch.setenv("MJARM_ERRATA", str(errata))
+def _register():
     for name, (func, quick) in FAKES.items():
         registry.experiment(SYS, name, title=f"fake {name}", reproduces=f"Fig. 9.{len(name)}",
                             source="seed 999 (Fake 2000)", quick=quick, cost_s=0.1)(func)
-    yield
+
+
+def _unregister():
     for name in FAKES:
         registry.EXPERIMENTS.pop(f"{SYS}.{name}", None)
+
+
+def _errata_dir(root: Path) -> Path:
+    errata = root / "errata"
+    errata.mkdir()
+    (errata / "zz_fake.md").write_text(f"# Fake errata\n\n## {ERRATUM}: the peak current\n\nThe source "
+                                       "prints **2 A**; the listing gives `3 A`.\n\n- one\n- two\n")
+    return errata
+
+
+@pytest.fixture
+def fakes(tmp_path, monkeypatch):
+    """Register the fake experiments (and a fake errata dir); unregister afterwards."""
+    monkeypatch.setenv("MJARM_ERRATA", str(_errata_dir(tmp_path)))
+    monkeypatch.setenv("MJARM_NO_BROWSER", "1")          # the page itself is tested in test_browser.py
+    _register()
+    yield
+    _unregister()
 
 
 def _run(out, **kw):
@@ -93,9 +106,25 @@ def _run(out, **kw):
     return report.reproduce(out, progress=False, browser=False, **kw)
 
 
-def test_results_json_schema_and_counts(fakes, tmp_path):
-    out = tmp_path / "rep"
-    doc = _run(out, only=f"{SYS}.ok,{SYS}.quick")
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """The same two fake experiments reproduced with one worker and with two (run once per module)."""
+    root = tmp_path_factory.mktemp("report")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MJARM_ERRATA", str(_errata_dir(root)))
+        _register()
+        try:
+            sel = f"{SYS}.ok,{SYS}.quick"
+            one = _run(root / "one", only=sel, jobs=1)
+            two = _run(root / "two", only=sel, jobs=2)
+        finally:
+            _unregister()
+    return root, one, two
+
+
+def test_results_json_schema_and_counts(two_runs):
+    root, doc, _ = two_runs
+    out = root / "one"
     on_disk = json.loads((out / "results.json").read_text())
     assert on_disk == json.loads(json.dumps(doc))                  # the file is what was returned
     assert on_disk["schema"] == report.SCHEMA
@@ -139,7 +168,8 @@ def test_results_json_schema_and_counts(fakes, tmp_path):
 def test_crash_gives_nonzero_exit_naming_the_experiment(fakes, tmp_path, capsys):
     parser = argparse.ArgumentParser()
     report.add_arguments(parser)
-    args = parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.*", "--jobs", "2", "--no-video"])
+    args = parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.crash,{SYS}.dies,{SYS}.quick",
+                              "--jobs", "2", "--no-video"])
     assert args.video is False and args.jobs == 2
     assert report.main(args) == 1
     err = capsys.readouterr().err
@@ -147,8 +177,9 @@ def test_crash_gives_nonzero_exit_naming_the_experiment(fakes, tmp_path, capsys)
     assert f"crashed: {SYS}.dies: worker process died" in err
     doc = json.loads((tmp_path / "rep" / "results.json").read_text())
     assert {c["experiment"] for c in doc["summary"]["crashed"]} == {f"{SYS}.crash", f"{SYS}.dies"}
-    # the others still ran and are reported
-    assert doc["summary"]["counts"] == {"match": 3, "explained": 1, "mismatch": 1}
+    # the other one still ran and is reported
+    assert doc["summary"]["counts"] == {"match": 1, "explained": 0, "mismatch": 0}
+    assert [e["id"] for e in doc["results"]] == [f"{SYS}.quick.gain"]
     assert "boom from the fake experiment" in (tmp_path / "rep" / "index.html").read_text()
 
 
@@ -161,19 +192,19 @@ def test_mismatches_alone_exit_zero(fakes, tmp_path, capsys):
     assert "1 mismatch" in out and "total time" in out
 
 
-def test_deterministic_regardless_of_jobs(fakes, tmp_path):
-    sel = f"{SYS}.ok,{SYS}.quick"
+def test_deterministic_regardless_of_jobs(two_runs):
+    _, a, b = two_runs
 
     def strip(doc):
         exps = [{k: v for k, v in r.items() if k not in ("runtime_s", "log")} for r in doc["experiments"]]
         return doc["results"], exps, doc["crossval"], doc["summary"]["counts"]
 
-    a = _run(tmp_path / "a", only=sel, jobs=1)
-    b = _run(tmp_path / "b", only=sel, jobs=2)
+    assert a["summary"]["jobs"] == 1 and b["summary"]["jobs"] == 2
     assert strip(a) == strip(b)
     # every experiment ran in a fresh process, with the global RNG reseeded
-    for r in a["experiments"]:
+    for r in a["experiments"] + b["experiments"]:
         assert r["metrics"]["calls_in_this_process"] == 1
+    assert a["experiments"][1]["metrics"]["random"] == np.random.RandomState(0).rand()
 
 
 def test_only_and_quick_select(fakes, tmp_path):
@@ -181,9 +212,6 @@ def test_only_and_quick_select(fakes, tmp_path):
     assert [e.id for e in report.select(exps, only=f"{SYS}.ok")] == [f"{SYS}.ok"]
     assert [e.id for e in report.select(exps, only=f"{SYS}.c*,{SYS}.d*")] == [f"{SYS}.crash", f"{SYS}.dies"]
     assert [e.id for e in report.select(exps, quick=True, only=f"{SYS}.*")] == [f"{SYS}.quick"]
-    doc = _run(tmp_path / "rep", only=f"{SYS}.quick")
-    assert [r["experiment"] for r in doc["experiments"]] == [f"{SYS}.quick"]
-    assert [e["id"] for e in doc["results"]] == [f"{SYS}.quick.gain"]
     with pytest.raises(ParameterError, match="only"):
         _run(tmp_path / "none", only="no_such_system.*")
 
