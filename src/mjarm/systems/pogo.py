@@ -651,3 +651,201 @@ def exp_feasibility(ctx: ExperimentContext) -> ExperimentResult:
             res.figure(sides, f"Side views of the surface, {what} (cf. seed 003 figs 7-8)")
     res.runtime_s = time.perf_counter() - t0
     return res
+
+
+# ----------------------------------------------------------------------------------------------
+# Beyond the report: balancing (bang-bang recovery on a switching curve + discrete LQR)
+# ----------------------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class SensorModel:
+    """The appendix-A2 measurement chain, vectorised over a batch.
+
+    * motor encoder, ``encoder_res`` counts per motor revolution (motor angle κ·α2); wheel speed by
+      the count difference over Ts (resolution 2π/(512·κ·Ts) rad/s);
+    * gyro: VsecperDeg·gyro_gain volts per deg/s into an ``nbits`` ADC spanning ±2.5 V (so ±50 °/s);
+    * accelerometer at acc·l along the rod, tangential channel a_x: read as ±20 m/s² onto the
+      ±2.5 V ADC span (the listing's ``acc_gain = (2.5/20)/(VperG*g)``); tilt = asin(−a_x/g);
+    * angle estimate: complementary filter θ̂ ← λ(θ̂ + ω_gyro·Ts) + (1 − λ)·θ_acc, λ = 0.98.
+    ``ideal=True`` bypasses all of it (true α1, α̇1, α̇2).
+    """
+
+    Ts: float
+    kappa: float
+    counts: float
+    gyro_v_per_rad_s: float
+    adc_lsb: float
+    adc_half: float = 2.5
+    acc_full_scale: float = 20.0
+    g: float = 9.807
+    lam: float = 0.98
+    ideal: bool = False
+
+    @classmethod
+    def from_params(cls, p: ParamSet, *, kappa: float, ideal: bool = False) -> "SensorModel":
+        return cls(Ts=p.si("Ts"), kappa=kappa, counts=p.si("encoder_res"),
+                   gyro_v_per_rad_s=p.si("VsecperDeg") * p.si("gyro_gain"),
+                   adc_lsb=5.0 / 2 ** int(p.v("nbits")), g=p.si("g"), ideal=ideal)
+
+    def adc(self, v):
+        return np.round(np.clip(v, -self.adc_half, self.adc_half - self.adc_lsb) / self.adc_lsb) * self.adc_lsb
+
+    def encoder_counts(self, alpha2):
+        return np.floor(self.kappa * alpha2 * self.counts / (2 * math.pi))
+
+    def gyro(self, rate):
+        return self.adc(self.gyro_v_per_rad_s * rate) / self.gyro_v_per_rad_s
+
+    def tilt(self, ax):
+        a = self.adc(ax * self.adc_half / self.acc_full_scale) * self.acc_full_scale / self.adc_half
+        return np.arcsin(np.clip(-a / self.g, -1.0, 1.0))
+
+
+class BalanceLaw:
+    """Hybrid balancing law at sample time Ts, vectorised over a batch of n pendulums.
+
+    Recovery (curve following, cf. seed 000 eq. 3.14): commanded rod rate on the switching curve
+    Ẋ = −sign(α̂1)·A·sqrt|α̂1|, A = sqrt(2·a_dec), and a saturating amplifier
+    V = LIMIT(−Vmax, Vmax, K2·(α̂̇1 − Ẋ)); once |α̂1| < ``handover`` the mode latches to holding:
+    discrete LQR (python-control ``dlqr`` on the ZOH discretisation at Ts of the report's 3rd-order
+    model, states (α1, α̇1, α̇2), input V), V = LIMIT(−Vmax, Vmax, −K·x̂).
+    """
+
+    def __init__(self, c: ref.Constants, sensors: SensorModel, *, vmax: float = 24.0, mode: str = "bangbang",
+                 handover_deg: float = 1.0, a_dec_fraction: float = 0.5, k2: float = 240.0,
+                 q=(1.0 / math.radians(1.0) ** 2, 1.0 / math.radians(20.0) ** 2, 1.0 / 200.0 ** 2)):
+        import control
+        if mode not in ("bangbang", "lqr"):
+            raise ParameterError("--controller", mode, "'none', 'bangbang' or 'lqr'")
+        self.c, self.s, self.vmax, self.mode = c, sensors, float(vmax), mode
+        A, B = ref.linear_model(c, with_current=False)
+        sysd = control.c2d(control.ss(A, B, np.eye(3), np.zeros((3, 1))), sensors.Ts, "zoh")
+        K, _, E = control.dlqr(sysd.A, sysd.B, np.diag(q), np.array([[1.0 / vmax ** 2]]))
+        self.K = np.asarray(K, float).ravel()
+        self.closed_loop_poles = np.asarray(E)
+        a_dec = a_dec_fraction * c.kappa * c.Km * vmax / (c.R * c.Ipa)
+        self.A_curve = math.sqrt(2.0 * a_dec)
+        self.k2 = float(k2)
+        self.handover = math.radians(handover_deg)
+
+    def reset(self, alpha2, ax):
+        """Initialise the estimators from the first measurement (arrays of shape (n,))."""
+        n = np.shape(alpha2)[0]
+        self.count_prev = self.s.encoder_counts(alpha2)
+        self.theta = self.s.tilt(ax)
+        self.holding = np.full(n, self.mode == "lqr")
+        self.last = np.zeros(n)
+
+    def estimate(self, a1, w1, a2, w2, ax):
+        if self.s.ideal:
+            return a1, w1, w2
+        cnt = self.s.encoder_counts(a2)
+        w2_hat = (cnt - self.count_prev) * (2 * math.pi / self.s.counts) / (self.s.kappa * self.s.Ts)
+        self.count_prev = cnt
+        w1_hat = self.s.gyro(w1)
+        self.theta = self.s.lam * (self.theta + w1_hat * self.s.Ts) + (1 - self.s.lam) * self.s.tilt(ax)
+        return self.theta, w1_hat, w2_hat
+
+    def __call__(self, a1, w1, a2, w2, ax):
+        """Terminal voltage for the next sample period, shape (n,)."""
+        th, w1h, w2h = self.estimate(a1, w1, a2, w2, ax)
+        self.holding |= np.abs(th) < self.handover
+        v_lqr = -(self.K[0] * th + self.K[1] * w1h + self.K[2] * w2h)
+        xdot = -np.sign(th) * self.A_curve * np.sqrt(np.abs(th))
+        v_bb = self.k2 * (w1h - xdot)
+        v = np.clip(np.where(self.holding, v_lqr, v_bb), -self.vmax, self.vmax)
+        self.last = v
+        return v
+
+
+class SampledController:
+    """Runs a :class:`BalanceLaw` (n = 1) every Ts inside :func:`mjarm.sim.simulate` (ZOH)."""
+
+    def __init__(self, model, law: BalanceLaw):
+        self.law = law
+        self.drive = DCMotorDrive(model, ["motor"])
+        self.every = max(1, int(round(law.s.Ts / model.opt.timestep)))
+        self.qa, self.qw, self.da, self.dw = _ids(model)
+        self.acc_adr = int(model.sensor("accel").adr[0])
+        self.k = 0
+        self.u = np.zeros(1)
+
+    def _meas(self, data):
+        return (data.qpos[self.qa:self.qa + 1], data.qvel[self.da:self.da + 1], data.qpos[self.qw:self.qw + 1],
+                data.qvel[self.dw:self.dw + 1], data.sensordata[self.acc_adr:self.acc_adr + 1])
+
+    def reset(self, model, data) -> None:
+        mujoco.mj_forward(model, data)
+        m = self._meas(data)
+        self.law.reset(m[2], m[4])
+        self.k = 0
+
+    def __call__(self, model, data) -> None:
+        if self.k % self.every == 0:
+            self.u[:] = self.law(*self._meas(data))
+            self.drive.apply(data, self.u)
+        self.k += 1
+
+
+def make_law(p: ParamSet = AS_RUN, *, mode: str = "bangbang", ideal: bool = False, kappa=None, mw=None,
+             vmax=None) -> BalanceLaw:
+    c = constants(p, **({"kappa": kappa} if kappa is not None else {}), **({"mw": mw} if mw is not None else {}))
+    return BalanceLaw(c, SensorModel.from_params(p, kappa=c.kappa, ideal=ideal),
+                      vmax=p.si("Vmax") if vmax is None else vmax, mode=mode)
+
+
+def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: bool = False, duration: float = 3.0,
+                  timestep: float = 5e-4, impulse=None, nthread: int = 2) -> dict:
+    """Closed-loop runs from many initial (α1, α̇1) at once: rollouts of Ts, the law vectorised.
+
+    ``impulse``: optional array of rod-rate kicks [rad/s] applied at t = 0 (an angular impulse
+    H = Ipa_total·Δα̇1 on the rod, given as the rate change).  Returns final states and peaks.
+    """
+    from mujoco import rollout
+    model = build(p, timestep=timestep)
+    a0 = np.asarray(a0_rad, float).ravel()
+    w0 = np.broadcast_to(np.asarray(w0, float), a0.shape).copy()
+    if impulse is not None:
+        w0 = w0 + np.asarray(impulse, float)
+    n = a0.size
+    law = make_law(p, mode=mode, ideal=ideal)
+    qa, qw, da, dw = _ids(model)
+    spec_full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    nstate = mujoco.mj_stateSize(model, spec_full)
+    d = mujoco.MjData(model)
+    state = np.zeros((n, nstate))
+    acc = np.zeros(n)
+    sadr = int(model.sensor("accel").adr[0])
+    for i in range(n):
+        set_state(model, d, [a0[i], 0.0, w0[i], 0.0, 0.0])
+        mujoco.mj_getState(model, d, state[i], spec_full)
+        acc[i] = d.sensordata[sadr]
+    col = {"a1": 1 + qa, "a2": 1 + qw, "w1": 1 + model.nq + da, "w2": 1 + model.nq + dw,
+           "i": 1 + model.nq + model.nv + int(model.actuator("motor").actadr[0])}
+    law.reset(state[:, col["a2"]], acc)
+    every = int(round(law.s.Ts / timestep))
+    nsamp = int(round(duration / law.s.Ts))
+    peak = {"abs_a1": np.abs(a0), "abs_w2": np.zeros(n), "abs_i": np.zeros(n), "abs_v": np.zeros(n)}
+    fell = np.zeros(n, bool)
+    settle_t = np.full(n, np.nan)
+    datas = [mujoco.MjData(model) for _ in range(nthread)]
+    band = math.radians(1.0)
+    with rollout.Rollout(nthread=nthread) as pool:
+        for k in range(nsamp):
+            v = law(state[:, col["a1"]], state[:, col["w1"]], state[:, col["a2"]], state[:, col["w2"]], acc)
+            st, sd = pool.rollout(model, datas, state, v.reshape(n, 1, 1), nstep=every)
+            state = st[:, -1, :]
+            acc = sd[:, -1, sadr]
+            a1 = st[:, :, col["a1"]]
+            peak["abs_a1"] = np.maximum(peak["abs_a1"], np.abs(a1).max(axis=1))
+            peak["abs_w2"] = np.maximum(peak["abs_w2"], np.abs(st[:, :, col["w2"]]).max(axis=1))
+            peak["abs_i"] = np.maximum(peak["abs_i"], np.abs(st[:, :, col["i"]]).max(axis=1))
+            peak["abs_v"] = np.maximum(peak["abs_v"], np.abs(v))
+            fell |= np.abs(a1).max(axis=1) > math.pi / 2
+            inside = np.abs(a1).max(axis=1) < band
+            settle_t = np.where(~inside, np.nan, np.where(np.isnan(settle_t), (k + 1) * law.s.Ts, settle_t))
+    final = state[:, col["a1"]]
+    ok = (~fell) & (np.abs(final) < band) & ~np.isnan(settle_t)
+    return {"a0": a0, "w0": w0, "recovered": ok, "final_a1": final, "settle_s": settle_t,
+            "peak_abs_alpha1": peak["abs_a1"], "peak_motor_speed": peak["abs_w2"] * law.c.kappa,
+            "peak_current": peak["abs_i"], "peak_voltage": peak["abs_v"], "final_w2": state[:, col["w2"]],
+            "law": law}
