@@ -558,3 +558,446 @@ def render_move(mv: Move, path, p: ParamSet = PUBLISHED, *, load: float = 0.0, g
     arm = build(p, load=load, gravity=gravity)
     return render_states(arm.model, mv.t, mv.cr, path, camera="overview", time_scale=time_scale,
                          label=f"revolute arm, load {load:g}")
+
+
+# ----------------------------------------------------------------------------------------------
+# Experiments (ch. IX)
+# ----------------------------------------------------------------------------------------------
+ERRATA = "docs/errata/revolute.md"
+
+
+def _cmp(res: ExperimentResult, cid: str, fig: str, quantity: str, unit: str, source_value, value, *,
+         rtol=None, atol=None, errata=None, note="", value_text_params=None) -> Comparison:
+    c = Comparison(id=f"{SYSTEM}.{cid}", source=SOURCE, figure_or_table=fig, quantity=quantity, unit=unit,
+                   source_value=source_value, value=None if value is None else float(value),
+                   value_text_params=value_text_params, rtol=rtol, atol=atol, errata=None, note=note)
+    if c.status != "match" and errata:
+        c.errata = errata
+        c.status = c.judge()
+    return res.add(c)
+
+
+def _result(name: str, title: str, reproduces: str) -> ExperimentResult:
+    return ExperimentResult(experiment=f"{SYSTEM}.{name}", system=SYSTEM, title=title, reproduces=reproduces)
+
+
+def _case(ctx: ExperimentContext, res: ExperimentResult, stem: str, title: str, figs: str, *,
+          p: ParamSet = PUBLISHED, reference: bool = True, **kw) -> tuple[Move, dict]:
+    """Run one case on MuJoCo (and the reference with the same controller semantics), plot, cross-check."""
+    mv = run(p, **kw)
+    m = metrics(mv)
+    ref = None
+    if reference:
+        ref = reference_run(p, velocity="measured", switch="cdot", **kw)
+        cmpm = compare_moves(mv, ref)
+        res.crossval[f"{stem}.position"] = {"max_error": max(cmpm["max_position_diff_fraction_of_stroke"]),
+                                            "tolerance": 0.01, "unit": "fraction of the stroke"}
+        res.crossval[f"{stem}.settle_time"] = {"max_error": float(np.nanmax(np.abs(cmpm["settle_time_diff_s"]))),
+                                               "tolerance": 0.001, "unit": "s"}
+    if ctx.plots:
+        for path, kind in zip(plot_move(mv, ctx.out_dir, f"{SYSTEM}_{stem}", title, ref=ref),
+                              ("Phase plane", "Step response", "Error curves")):
+            res.figure(path, f"{kind}: {title} (thesis {figs})")
+    res.metrics[stem] = m
+    return mv, m
+
+
+def _listing_move_time(gravity: bool, **listing) -> dict:
+    ref = reference_run(AS_RUN if listing.pop("as_run", False) else PUBLISHED, gravity=gravity, **listing)
+    return metrics(ref)
+
+
+@experiment(SYSTEM, "unloaded", title="Unloaded arm, no gravity: move time, joint order, JOINT2 reverse motion",
+            reproduces="Figs 9.1-9.3", source=SOURCE, quick=True, cost_s=6.0)
+def exp_unloaded(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("unloaded", "Unloaded arm, no gravity", "Figs 9.1-9.3, ch. IX.B.1.a")
+    _, m = _case(ctx, res, "unloaded", "unloaded arm (no gravity)", "Figs 9.1-9.3")
+    sin = _listing_move_time(False, as_run=True)
+    fig = "Fig. 9.2, ch. IX.B.1.a"
+    _cmp(res, "unloaded.move_time", fig, "move time (JOINT2's 2 % settling)", "s", 0.335, m["move_time_s"], rtol=0.05,
+         note=f"listing as printed (SIN(CR3), lagged coupling; reference): {sin['move_time_s']:.4f} s (E000-V02)")
+    _cmp(res, "unloaded.joint1_before_joint2", fig, "JOINT2 settling − JOINT1 settling ('JOINT1 a little earlier')",
+         "s", [0.0, 0.06], m["settle_time_s"][1] - m["settle_time_s"][0])
+    _cmp(res, "unloaded.joint2_reverse", "Figs 9.1-9.2, ch. IX.B.1.a",
+         "time for JOINT2 to overcome LINK3's reaction torque (its velocity back to ≥ 0)", "s", [0.030, 0.050],
+         m["joint2_reverse_s"],
+         note=f"CR2 back at its start at {m['joint2_reverse_position_s'] * 1e3:.1f} ms; min ĊR2 "
+              f"{m['joint2_min_velocity']:.2f} rad/s; listing as printed: reverse {sin['joint2_reverse_s'] * 1e3:.1f} ms, "
+              f"min ĊR2 {sin['joint2_min_velocity']:.2f} rad/s")
+    _cmp(res, "unloaded.steady_state", "Fig. 9.3, ch. IX.B.1.a", "steady-state error band (max over joints)", "rad",
+         [0.0, 1e-4], max(m["steady_state_error"]), note="thesis: 'of the order of 1e-5'")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "loads", title="Loaded arm, no gravity: 0.04, 0.1, 0.157, 0.2",
+            reproduces="Figs 9.4-9.15", source=SOURCE, cost_s=8.0)
+def exp_loads(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("loads", "Loaded arm, no gravity", "Figs 9.4-9.15, ch. IX.B.1.a")
+    figs = {0.04: "Figs 9.4-9.6", 0.1: "Figs 9.7-9.9", 0.157: "Figs 9.10-9.12", 0.2: "Figs 9.13-9.15"}
+    ms = {}
+    for load, f in figs.items():
+        _, ms[load] = _case(ctx, res, f"load_{load:g}", f"load {load:g} (no gravity)", f, load=load)
+    v2 = [ms[x]["joint2_min_velocity"] for x in figs]
+    _cmp(res, "loads.joint2_negative_velocity_grows", "Figs 9.4, 9.7, ch. IX.B.1.a",
+         "JOINT2's initial negative velocity grows with the load (1 = monotone over 0.04, 0.1, 0.157, 0.2)", "-",
+         1.0, float(all(a > b for a, b in zip(v2, v2[1:]))), atol=0.0, note=f"min ĊR2 = {np.round(v2, 3).tolist()} rad/s")
+    _cmp(res, "loads.joint1_overshoot_at_0.2", "Figs 9.13-9.14", "JOINT1 overshoot at load 0.2", "rad",
+         [OVERSHOOT_CRITERION_RAD, 1.0], ms[0.2]["overshoot"][0])
+    _cmp(res, "loads.no_overshoot_at_0.157", "Figs 9.10-9.11", "largest overshoot at the critical load 0.157", "rad",
+         [-1.0, OVERSHOOT_CRITERION_RAD], max(ms[0.157]["overshoot"]))
+    _cmp(res, "loads.joint2_overshoot_at_0.2", "Figs 9.13-9.15", "JOINT2 overshoot at load 0.2 ('JOINT2 starts overshooting too')",
+         "rad", [OVERSHOOT_CRITERION_RAD, 1.0], ms[0.2]["overshoot"][1], errata="E000-V06")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+def _crit_cmp(res, cid, fig, label, source_value, p, *, gravity=False, kind="overshoot", targets=None, pool=None,
+              errata=None, note=""):
+    cr = critical_load(p, gravity=gravity, kind=kind, targets=targets, pool=pool)
+    res.metrics[f"critical_load.{cid}"] = cr
+    return _cmp(res, f"critical_load.{cid}", fig, label, "oz·s²/in", source_value, cr["critical_load"], rtol=0.05,
+                errata=errata, note=(note + " " + cr["criterion"]).strip())
+
+
+@experiment(SYSTEM, "critical_loads", title="Critical loads: nominal and robustness cases (no gravity)",
+            reproduces="Figs 9.10-9.12, 9.22-9.39", source=SOURCE, cost_s=25.0)
+def exp_critical_loads(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("critical_loads", "Critical loads (no gravity)", "ch. IX.B.1.a and IX.B.1.c")
+    cases = [("nominal", "Fig. 9.10", 0.157, PUBLISHED),
+             ("R-10_L+10", "Figs 9.28-9.31", 0.185, PUBLISHED.scaled(label="R-10%,L+10%", R=0.9, L=1.1)),
+             ("R-10_L+10_KtKv+10", "Figs 9.32-9.35", 0.215,
+              PUBLISHED.scaled(label="R-10%,L+10%,Kt,Kv+10%", R=0.9, L=1.1, Kt=1.1, Kv=1.1)),
+             ("R-10_L+10_KtKv-10", "Figs 9.36-9.39", 0.160,
+              PUBLISHED.scaled(label="R-10%,L+10%,Kt,Kv-10%", R=0.9, L=1.1, Kt=0.9, Kv=0.9))]
+    with ProcessPoolExecutor(2) as pool:
+        for cid, fig, sv, p in cases:
+            _crit_cmp(res, cid, fig, f"critical load ({p.name})", sv, p, pool=pool, errata="E000-V04")
+        # which listing form reproduces 0.157: the printed listing (SIN, lagged), by the reference
+        sin = critical_load(AS_RUN, engine="reference", pool=pool)
+    res.metrics["critical_load.listing_as_printed"] = sin
+    res.notes.append(f"listing as printed (SIN(CR3), lagged coupling; reference replay): critical load "
+                     f"{sin['critical_load']} (thesis 0.157; E000-V02)")
+    if ctx.plots:
+        for cid, fig, sv, p in cases[1:]:
+            for ld in (round(sv - 0.005, 3), round(sv + 0.005, 3)):
+                _case(ctx, res, f"robust_{cid}_load_{ld:g}", f"{p.name}, load {ld:g} (no gravity)", fig, p=p,
+                      load=ld, reference=False)
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "robustness_unloaded", title="Robustness, unloaded: Kt, Kv ±10 %; R −10 %, L +10 %",
+            reproduces="Figs 9.22-9.27", source=SOURCE, cost_s=4.0)
+def exp_robust_unloaded(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("robustness_unloaded", "Robustness, unloaded (no gravity)", "Figs 9.22-9.27, ch. IX.B.1.c")
+    _, m0 = _case(ctx, res, "nominal_ref", "unloaded nominal", "Figs 9.1-9.2", reference=False)
+    _, mp = _case(ctx, res, "KtKv+10", "Kt, Kv +10 % (no gravity)", "Figs 9.22-9.23",
+                  p=PUBLISHED.scaled(label="Kt,Kv+10%", Kt=1.1, Kv=1.1), reference=False)
+    _, mn = _case(ctx, res, "KtKv-10", "Kt, Kv −10 % (no gravity)", "Figs 9.24-9.25",
+                  p=PUBLISHED.scaled(label="Kt,Kv-10%", Kt=0.9, Kv=0.9), reference=False)
+    _, mrl = _case(ctx, res, "R-10_L+10", "R −10 %, L +10 % (no gravity)", "Figs 9.26-9.27",
+                   p=PUBLISHED.scaled(label="R-10%,L+10%", R=0.9, L=1.1), reference=False)
+    dp, dn = mp["move_time_s"] - m0["move_time_s"], mn["move_time_s"] - m0["move_time_s"]
+    _cmp(res, "robust.settling_sign", "Figs 9.22-9.25, ch. IX.B.1.c",
+         "'a small variation in the settling time which has the same sign with the variation' (1 = yes)", "-",
+         1.0, float(dp > 0 and dn < 0), atol=0.0, errata="E000-V07",
+         note=f"move time change: Kt,Kv +10 %: {dp * 1e3:+.1f} ms; −10 %: {dn * 1e3:+.1f} ms")
+    _cmp(res, "robust.R-10_L+10_unloaded", "Figs 9.26-9.27", "move time change with R −10 %, L +10 % ('does not affect at all')",
+         "s", [-0.01, 0.01], mrl["move_time_s"] - m0["move_time_s"])
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "disturbance", title="Disturbance of Appendix I (50 rad for 10 ms) at 90, 270, 370 ms",
+            reproduces="Figs 9.16-9.21, 9.59-9.60", source=SOURCE, cost_s=8.0)
+def exp_disturbance(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("disturbance", "Disturbance rejection", "Figs 9.16-9.21 (no gravity), 9.59-9.60 (gravity)")
+    figs = {0.090: "Figs 9.16-9.17", 0.270: "Figs 9.18-9.19", 0.370: "Figs 9.20-9.21"}
+    for t_d, f in figs.items():
+        _, m = _case(ctx, res, f"disturbance_{t_d * 1e3:.0f}ms", f"disturbance at {t_d * 1e3:.0f} ms (no gravity)", f,
+                     disturbance={"t0": t_d}, duration=0.8)
+        _cmp(res, f"disturbance.{t_d * 1e3:.0f}ms.rejected", f, "final error after the disturbance (max over joints)",
+             "rad", [0.0, 1e-3], max(m["steady_state_error"]), note=f"overshoot per joint: {np.round(m['overshoot'], 4).tolist()}")
+    os90 = res.metrics["disturbance_90ms"]["overshoot"]
+    _cmp(res, "disturbance.90ms.joint3_overshoots", "Figs 9.16-9.17", "JOINT3 overshoot after the 90 ms disturbance",
+         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], os90[2], errata="E000-V08")
+    os370 = res.metrics["disturbance_370ms"]["overshoot"]
+    _cmp(res, "disturbance.370ms.all_overshoot", "Figs 9.20-9.21", "smallest overshoot over joints, 370 ms disturbance",
+         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], min(os370), errata="E000-V08")
+    _, mg = _case(ctx, res, "disturbance_90ms_gravity", "disturbance at 90 ms (gravity)", "Figs 9.59-9.60",
+                  disturbance={"t0": 0.090}, gravity=True, duration=0.8)
+    _cmp(res, "disturbance.90ms_gravity.rejected", "Figs 9.59-9.60", "final error (gravity)", "rad", [0.0, 1e-3],
+         max(mg["steady_state_error"]))
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "gravity", title="With gravity: unloaded, loads 0.04 and 0.195, maximum load",
+            reproduces="Figs 9.40-9.48", source=SOURCE, cost_s=25.0)
+def exp_gravity(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("gravity", "Gravity (Appendix J)", "Figs 9.40-9.48, ch. IX.B.2.a")
+    _, m0 = _case(ctx, res, "gravity_unloaded", "unloaded arm (gravity)", "Figs 9.40-9.42", gravity=True, duration=0.8)
+    sin = _listing_move_time(True, as_run=True, duration=0.8)
+    _cmp(res, "gravity.move_time", "Fig. 9.41", "move time with gravity (JOINT2's 2 % settling)", "s", 0.420,
+         m0["move_time_s"], rtol=0.05, errata="E000-V05",
+         note=f"arrival (error ≤ 1e-3 rad) {max(m0['arrive_time_s']):.4f} s; listing as printed (reference): "
+              f"{sin['move_time_s']:.4f} s")
+    _cmp(res, "gravity.joint2_reverse", "Fig. 9.41", "time for JOINT2 to overcome the reaction torque (velocity ≥ 0)", "s",
+         [0.080, 0.120], m0["joint2_reverse_s"], errata="E000-V05",
+         note=f"CR2 back at its start at {m0['joint2_reverse_position_s'] * 1e3:.1f} ms")
+    _cmp(res, "gravity.joint2_reverse_position", "Fig. 9.41", "time for CR2 to return to its start", "s",
+         [0.080, 0.120], m0["joint2_reverse_position_s"])
+    _cmp(res, "gravity.steady_state", "ch. IX.B.2.a", "steady-state error band with gravity", "rad", [0.0, 1e-4],
+         max(m0["steady_state_error"]))
+    p0 = PUBLISHED.replace(label="published, payload weight omitted", load_gravity=0)
+    for load, f in ((0.04, "Figs 9.43-9.45"), (0.195, "Figs 9.46-9.48")):
+        _case(ctx, res, f"gravity_load_{load:g}", f"load {load:g} (gravity, payload weight acting)", f, gravity=True,
+              load=load, duration=1.0, reference=load < 0.15)
+        _case(ctx, res, f"gravity_load_{load:g}_noweight", f"load {load:g} (gravity, payload weight omitted)", f,
+              p=p0, gravity=True, load=load, duration=1.0, reference=False)
+    with ProcessPoolExecutor(2) as pool:
+        _crit_cmp(res, "gravity_max", "Figs 9.46-9.48", "maximum load with gravity (payload weight acting)", 0.195,
+                  PUBLISHED, gravity=True, kind="carry", pool=pool, errata="E000-V01",
+                  note=f"static holding limit at θ = 0: {holding_limit_load(PUBLISHED):.4f}.")
+        _crit_cmp(res, "gravity_max_noweight", "Figs 9.46-9.48", "maximum load with gravity (payload weight omitted)",
+                  0.195, p0, gravity=True, kind="carry", pool=pool, errata="E000-V01")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "moves_2_3", title="Moves #2 (LINK2, LINK3 with gravity) and #3 (LINK2 with, LINK3 against)",
+            reproduces="Figs 9.51-9.58", source=SOURCE, cost_s=15.0)
+def exp_moves23(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("moves_2_3", "Moves #2 and #3 with gravity", "Figs 9.51-9.58, ch. IX.B.2.a")
+    moves = {"move2": ([1.0, -1.0, -1.0], (0.055, 0.065), "Figs 9.51-9.54", 2),
+             "move3": ([1.0, -1.0, 1.0], (0.06, 0.07), "Figs 9.55-9.58", 1)}
+    with ProcessPoolExecutor(2) as pool:
+        for name, (tg, loads, f, joint) in moves.items():
+            for ld in loads:
+                _case(ctx, res, f"{name}_load_{ld:g}", f"{name}, load {ld:g} (gravity)", f, gravity=True, load=ld,
+                      targets=tg, duration=0.8, reference=False)
+            cr = critical_load(PUBLISHED, gravity=True, targets=tg, pool=pool, duration=0.8)
+            res.metrics[f"critical_load.{name}"] = cr
+            _cmp(res, f"{name}.critical_load", f, f"load at which {name} starts overshooting", "oz·s²/in",
+                 list(loads), cr["critical_load"], errata="E000-V09", note=cr["criterion"])
+            mv = run(PUBLISHED, gravity=True, load=loads[1], targets=tg, duration=0.8)
+            os_ = metrics(mv)["overshoot"]
+            _cmp(res, f"{name}.overshooting_joint", f, f"the joint that overshoots first at load {loads[1]} "
+                 f"(thesis: JOINT{joint + 1})", "joint index", joint + 1, int(np.argmax(os_)) + 1, atol=0,
+                 errata="E000-V09", note=f"overshoot per joint {np.round(os_, 4).tolist()} rad")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "robustness_gravity", title="Robustness with gravity: Kt, Kv, R −10 %, L +10 %, load 0.155",
+            reproduces="Figs 9.61-9.62", source=SOURCE, cost_s=3.0)
+def exp_robust_gravity(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("robustness_gravity", "Robustness with gravity", "Figs 9.61-9.62, ch. IX.B.2.c")
+    p = PUBLISHED.scaled(label="Kt,Kv,R-10%,L+10%", Kt=0.9, Kv=0.9, R=0.9, L=1.1)
+    for lg, pp in ((1, p), (0, p.replace(load_gravity=0))):
+        _, m = _case(ctx, res, f"robust_gravity_0.155_w{lg}", f"{p.name}, load 0.155, gravity "
+                     f"(payload weight {'acting' if lg else 'omitted'})", "Figs 9.61-9.62", p=pp, gravity=True,
+                     load=0.155, duration=1.0, reference=False)
+        _cmp(res, f"robust_gravity.w{lg}.completes", "Figs 9.61-9.62",
+             f"JOINT2 settling time (payload weight {'acting' if lg else 'omitted'}; thesis: behaviour as without gravity)",
+             "s", [0.0, 0.7], m["settle_time_s"][1], errata="E000-V01")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "delay3", title="JOINT3 step delayed: the thesis' 150 ms and the ch. X delay algorithm",
+            reproduces="Figs 9.49-9.50; ch. X", source=SOURCE, cost_s=10.0)
+def exp_delay3(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("delay3", "JOINT3 delay", "Figs 9.49-9.50, ch. IX.B.2.a; ch. X")
+    p0 = PUBLISHED.replace(label="published, payload weight omitted", load_gravity=0)
+    cases = [("unloaded", PUBLISHED, dict()), ("unloaded_gravity", PUBLISHED, dict(gravity=True)),
+             ("0.195_gravity", PUBLISHED, dict(gravity=True, load=0.195)),
+             ("0.195_gravity_noweight", p0, dict(gravity=True, load=0.195)),
+             ("move2", PUBLISHED, dict(gravity=True, targets=[1.0, -1.0, -1.0])),
+             ("move3", PUBLISHED, dict(gravity=True, targets=[1.0, -1.0, 1.0]))]
+    for name, p, kw in cases:
+        ch = choose_delay3(p, **kw)
+        res.metrics[f"{name}.choice"] = ch
+        m_none = metrics(run(p, duration=1.0, **kw))
+        _, m_alg = _case(ctx, res, f"delay3_{name}_alg", f"{name}, JOINT3 delayed {ch['delay3_s'] * 1e3:.0f} ms (algorithm)",
+                         "Figs 9.49-9.50", p=p, delay3=ch["delay3_s"], duration=1.0, reference=False, **kw)
+        if name.startswith("0.195"):
+            _, m150 = _case(ctx, res, f"delay3_{name}_150ms", f"{name}, JOINT3 delayed 150 ms (thesis)", "Figs 9.49-9.50",
+                            p=p, delay3=0.150, duration=1.0, reference=False, **kw)
+            _cmp(res, f"delay3.{name}.150ms_reverse", "Figs 9.49-9.50",
+                 "JOINT2's reverse excursion with the thesis' 150 ms delay (thesis: eliminated)", "rad",
+                 [-1e-3, 1e-3], abs(m150["joint2_min_position"]), errata="E000-V10",
+                 note=f"without delay {abs(m_none['joint2_min_position']):.4f} rad")
+        rev_ok = abs(m_alg["joint2_min_position"]) <= 1e-3
+        longer = m_alg["move_time_s"] - m_none["move_time_s"]
+        _cmp(res, f"delay3.{name}.algorithm_removes_reverse", "ch. X", "JOINT2's reverse excursion with the algorithm's delay",
+             "rad", [-1e-3, 1e-3], abs(m_alg["joint2_min_position"]), errata="E000-V10" if not ch["feasible"] else None,
+             note=f"delay {ch['delay3_s'] * 1e3:.1f} ms ({ch['reason']}); without delay "
+                  f"{abs(m_none['joint2_min_position']):.4f} rad; move time change {longer * 1e3:+.1f} ms")
+        if rev_ok:
+            _cmp(res, f"delay3.{name}.move_not_lengthened", "ch. X", "move time change caused by the delay", "s",
+                 [-1.0, 0.01 * m_none["move_time_s"]], longer)
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+@experiment(SYSTEM, "listing_variants", title="Which program made the figures: SIN(CR3) vs cos θ3, lagged vs simultaneous coupling; "
+            "sensitivity to the reconstructed SAMPLE section", reproduces="Figs 9.1-9.3, 9.40-9.42", source=SOURCE, cost_s=12.0)
+def exp_listing_variants(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    res = _result("listing_variants", "Listing variants and SAMPLE reconstruction", "Figs 9.1-9.3, 9.40-9.42")
+    table = []
+    for gravity in (False, True):
+        for trig in ("cos", "sin"):
+            for coupling in ("simultaneous", "previous"):
+                for vel in ("estimator", "measured"):
+                    for sw in ("flag", "cdot"):
+                        for kr in ("vsat", "v"):
+                            if coupling == "previous" and (vel, sw, kr) != ("estimator", "flag", "vsat"):
+                                continue
+                            mv = reference_run(PUBLISHED, gravity=gravity, duration=0.8 if gravity else DURATION,
+                                               trig=trig, coupling=coupling, velocity=vel, switch=sw, km_rule=kr)
+                            m = metrics(mv)
+                            table.append({"gravity": gravity, "trig": trig, "coupling": coupling, "velocity": vel,
+                                          "switch": sw, "km_rule": kr, "move_time_s": m["move_time_s"],
+                                          "settle_time_s": m["settle_time_s"], "joint2_reverse_s": m["joint2_reverse_s"],
+                                          "joint2_min_velocity": m["joint2_min_velocity"]})
+    res.metrics["variants"] = table
+
+    def pick(gravity, trig, coupling="simultaneous"):
+        return [r for r in table if r["gravity"] == gravity and r["trig"] == trig and r["coupling"] == coupling]
+
+    for gravity, sv, fig in ((False, 0.335, "Fig. 9.2"), (True, 0.420, "Fig. 9.41")):
+        for trig in ("cos", "sin"):
+            rows = pick(gravity, trig)
+            mt = [r["move_time_s"] for r in rows]
+            res.crossval[f"sample_reconstruction_spread.{trig}.{'gravity' if gravity else 'no_gravity'}"] = {
+                "max_error": max(mt) - min(mt), "tolerance": 0.005, "unit": "s"}
+            base = rows[0]
+            _cmp(res, f"variants.{trig}.{'gravity' if gravity else 'no_gravity'}.move_time", fig,
+                 f"move time, {trig} form ({'gravity' if gravity else 'no gravity'})", "s", sv, base["move_time_s"],
+                 rtol=0.05, errata="E000-V02" if trig == "sin" else ("E000-V05" if gravity else None),
+                 note=f"spread over the 8 SAMPLE reconstructions: {min(mt):.4f}-{max(mt):.4f} s; "
+                      f"JOINT2 reverse {base['joint2_reverse_s'] * 1e3:.1f} ms, min ĊR2 {base['joint2_min_velocity']:.2f} rad/s")
+        lag = pick(gravity, "sin", "previous")[0]
+        sim = pick(gravity, "sin", "simultaneous")[0]
+        res.crossval[f"coupling_previous_vs_simultaneous.{'gravity' if gravity else 'no_gravity'}"] = {
+            "max_error": abs(lag["move_time_s"] - sim["move_time_s"]), "tolerance": 0.001, "unit": "s"}
+    if ctx.plots:
+        for trig in ("cos", "sin"):
+            mv = reference_run(PUBLISHED, trig=trig)
+            for path, kind in zip(plot_move(mv, ctx.out_dir, f"{SYSTEM}_listing_{trig}", f"reference replay, {trig} form"),
+                                  ("Phase plane", "Step response", "Error curves")):
+                res.figure(path, f"{kind}: reference replay with the {trig} form of D22/D23 (thesis Figs 9.1-9.3)")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+# ----------------------------------------------------------------------------------------------
+# CLI
+# ----------------------------------------------------------------------------------------------
+UNITS = {"move_time_s": "s", "settle_time_s": "s", "arrive_time_s": "s", "overshoot": "rad",
+         "steady_state_error": "rad", "joint2_min_velocity": "rad/s", "joint2_reverse_s": "s",
+         "joint2_reverse_position_s": "s", "joint2_min_position": "rad", "load": "oz·s²/in", "delay3": "s"}
+
+
+def _add_common(parser) -> None:
+    parser.add_argument("--load", type=float, default=0.0, help="payload at the end of link 3 [oz·s²/in] (LOAD)")
+    parser.add_argument("--gravity", action="store_true", help="include gravity (App. J-K)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable")
+    parser.add_argument("--params", default=DEFAULT_SET, help="published (text, default: the figures came from it) | as-run (listing as printed; reference only)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--step", default=None, help="signed step commands r1,r2,r3 in rad (default 1,1,1)")
+    parser.add_argument("--delay3", type=float, default=0.0, metavar="SECONDS", help="delay of JOINT3's step [s]")
+
+
+def add_run_arguments(parser) -> None:
+    _add_common(parser)
+    parser.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 0.6, 1.0 with gravity)")
+    parser.add_argument("--plots", default=None, metavar="DIR", help="write the thesis' three plots here")
+    parser.add_argument("--video", default=None, metavar="FILE", help="render the move to an mp4 (OSMesa)")
+
+
+def _resolve(args):
+    p = param_set(args.params)
+    sets = parse_assignments(args.set)
+    if sets:
+        p = p.replace(label=p.name + "+set", **sets)
+    load = check_finite_number("--load", args.load, lo=0.0, hi=10.0)
+    delay3 = check_finite_number("--delay3", args.delay3, lo=0.0, hi=5.0)
+    targets = None
+    if args.step:
+        try:
+            targets = [float(s) for s in args.step.split(",")]
+        except ValueError:
+            raise ParameterError("--step", args.step, "three comma-separated numbers (rad)") from None
+        if len(targets) != 3:
+            raise ParameterError("--step", args.step, "three comma-separated numbers (rad)")
+        for i, x in enumerate(targets):
+            check_finite_number(f"--step[{i}]", x, lo=-3.0, hi=3.0)
+    return p, load, delay3, targets
+
+
+def run_cli(args) -> dict:
+    p, load, delay3, targets = _resolve(args)
+    duration = args.duration if args.duration is not None else (1.0 if args.gravity else DURATION)
+    duration = check_finite_number("--duration", duration, lo=0.01, hi=20.0)
+    if p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5:
+        mv = reference_run(p, load=load, gravity=args.gravity, duration=duration, targets=targets, delay3=delay3)
+    else:
+        mv = run(p, load=load, gravity=args.gravity, duration=duration, targets=targets, delay3=delay3)
+    out = {"system": SYSTEM, "engine": mv.meta["engine"],
+           "params": {"set": p.name, "load": load, "gravity": args.gravity, "delay3": delay3,
+                      "step": list(_targets(p, targets)), **p.as_dict()},
+           "metrics": metrics(mv), "units": UNITS}
+    if args.plots:
+        out["plots"] = [str(x) for x in plot_move(mv, Path(args.plots), SYSTEM, f"load {load:g}")]
+    if args.video:
+        out["video"] = render_move(mv, args.video, p, load=load, gravity=args.gravity)
+    return out
+
+
+def summarize(out: dict) -> str:
+    m = out["metrics"]
+    f = lambda xs, k=1e3, fmt=".1f": ", ".join(f"{j}={x * k:{fmt}}" for j, x in zip(JOINTS, xs))  # noqa: E731
+    return (f"revolute arm ({out['engine']}), params {out['params']['set']}, load {out['params']['load']:g} oz·s²/in, "
+            f"gravity {'on' if out['params']['gravity'] else 'off'}, JOINT3 delay {out['params']['delay3'] * 1e3:g} ms\n"
+            f"  move time {m['move_time_s'] * 1e3:.1f} ms (settling order {' '.join(m['joint_order'])})\n"
+            f"  2% settling [ms]: {f(m['settle_time_s'])}\n"
+            f"  overshoot [rad]: {f(m['overshoot'], 1, '.2e')}\n"
+            f"  steady-state error band [rad]: {f(m['steady_state_error'], 1, '.1e')}\n"
+            f"  JOINT2 reverse motion: min velocity {m['joint2_min_velocity']:.3f} rad/s, "
+            f"{m['joint2_reverse_s'] * 1e3:.1f} ms")
+
+
+def add_critical_load_arguments(parser) -> None:
+    _add_common(parser)
+    parser.add_argument("--probes", type=int, default=2, help="parallel probes per k-section round (processes)")
+    parser.add_argument("--criterion", default=None, help="overshoot (default) | carry (default with --gravity)")
+
+
+def critical_load_cli(args) -> dict:
+    p, _, delay3, targets = _resolve(args)
+    if args.probes < 1 or args.probes > 64:
+        raise ParameterError("--probes", args.probes, "an integer in [1, 64]")
+    kind = args.criterion or ("carry" if args.gravity else "overshoot")
+    engine = "reference" if (p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5) else "mujoco"
+    res = critical_load(p, gravity=args.gravity, targets=targets, probes=args.probes, kind=kind, engine=engine)
+    res["params"] = p.name
+    return res
+
+
+register_system(System(name=SYSTEM, title="Point-mass three-link revolute arm (seed 000, ch. VII-IX)", source=SOURCE,
+                       add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize,
+                       add_critical_load_arguments=add_critical_load_arguments, critical_load=critical_load_cli))
