@@ -616,6 +616,12 @@ ROBUSTNESS_CASES = {
     "R-10%, L+10%, Kt,Kv+10%": ({"R": 0.9, "L": 1.1, "Kt": 1.1, "Kv": 1.1}, 1.08, "Figs 6.32-6.35, ch. VI.C"),
     "R-10%, L+10%, Kt,Kv-10%": ({"R": 0.9, "L": 1.1, "Kt": 0.9, "Kv": 0.9}, 0.80, "Figs 6.36-6.39, ch. VI.C"),
 }
+# The loads the thesis plots for each robustness case (at and just above its critical load)
+ROBUSTNESS_FIGURES = {
+    "R-10%, L+10%": [(0.0, "Figs 6.26-6.27"), (0.94, "Figs 6.28-6.29"), (0.98, "Figs 6.30-6.31")],
+    "R-10%, L+10%, Kt,Kv+10%": [(1.08, "Figs 6.32-6.33"), (1.12, "Figs 6.34-6.35")],
+    "R-10%, L+10%, Kt,Kv-10%": [(0.80, "Figs 6.36-6.37"), (0.84, "Figs 6.38-6.39")],
+}
 
 
 def _fig_dir(ctx: ExperimentContext) -> Path:
@@ -733,6 +739,14 @@ def exp_robustness(ctx: ExperimentContext) -> ExperimentResult:
                            thesis, a["critical_load"], b["critical_load"], rtol=0.05, note=CRITERION))
         res.metrics[f"critical_load {name}"] = {"as-run": a, "published": b,
                                                 "analytic_as_run": float(critical_load_analytic(AS_RUN.scaled(**factors)).min())}
+        if ctx.plots and not ctx.quick:
+            for load, figs in ROBUSTNESS_FIGURES[name]:
+                mv = run(AS_RUN.scaled(**factors), load=load, duration=0.12)
+                stem = f"robust_{name.replace('%', 'pct').replace(',', '').replace(' ', '_')}_load_{load:g}"
+                ph, st, _ = plot_move(mv, _fig_dir(ctx), stem, f"{name}, load {load:g}")
+                first, _, last = figs.partition("-")
+                res.figure(ph, f"{first}: phase plane, {name}, load {load:g} (as-run)")
+                res.figure(st, f"{figs}: step response, {name}, load {load:g} (as-run)")
     return res
 
 
