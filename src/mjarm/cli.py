@@ -3,6 +3,7 @@
     mjarm run SYSTEM [options]            one run, a human summary or --json
     mjarm critical-load SYSTEM [options]  the critical load by bisection (systems that define one)
     mjarm reproduce [--quick] ...         every registered experiment -> report/
+    mjarm sweep SYSTEM ...                grids and Monte Carlo studies (batched, resumable)
     mjarm bench                           raw mj_step vs controlled step vs reference integrator
     mjarm params SYSTEM [--params SET]    the parameter table with provenance
 
@@ -13,6 +14,7 @@ status 3, saying when and where.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 
@@ -48,13 +50,15 @@ def build_parser() -> argparse.ArgumentParser:
             cp = crit_sub.add_parser(name, help=system.title)
             (system.add_critical_load_arguments or system.add_run_arguments)(cp)
             cp.set_defaults(_handler=system.critical_load, _summary=None)
-    rep = sub.add_parser("reproduce", help="run every registered experiment and write the report")
-    try:
-        from . import report
-        report.add_arguments(rep)
-        rep.set_defaults(_main=report.main)
-    except ImportError:  # pragma: no cover - report module not installed
-        rep.set_defaults(_main=None)
+    for cmd, module, help_ in (("reproduce", "report", "run every registered experiment and write the report"),
+                               ("sweep", "sweep", "many runs of one system: grids, Monte Carlo (batched, resumable)")):
+        sp = sub.add_parser(cmd, help=help_)
+        try:
+            mod = importlib.import_module(f"mjarm.{module}")
+            mod.add_arguments(sp)
+            sp.set_defaults(_main=mod.main)
+        except ImportError:  # pragma: no cover - optional module absent
+            sp.set_defaults(_main=None)
     bench = sub.add_parser("bench", help="per-step cost: raw mj_step, controlled step, reference")
     bench.add_argument("--steps", type=int, default=20000)
     bench.add_argument("--json", action="store_true")
@@ -78,9 +82,9 @@ def main(argv=None) -> int:
             return 0
         if args.command == "params":
             return _params(args)
-        if args.command == "reproduce":
+        if args.command in ("reproduce", "sweep"):
             if args._main is None:
-                print("mjarm: error: the report module is not available", file=sys.stderr)
+                print(f"mjarm: error: the {args.command} module is not available", file=sys.stderr)
                 return 1
             return int(args._main(args))
         if args.command == "bench":
