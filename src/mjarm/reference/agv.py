@@ -247,14 +247,29 @@ def step_metrics(t, y, yfinal: float = 1.0) -> StepMetrics:
 
 
 def closed_loop_step(L, t_end: float = 3.0, n: int = 300001):
-    """(t, y) of the unit step of T = L/(1+L) (continuous: on a fine grid; discrete: at the samples)."""
+    """(t, y) of the unit step of T = L/(1+L).
+
+    Continuous: evaluated in closed form on a fine grid, y(t) = C V diag((e^{lambda t} - 1)/lambda)
+    V^-1 B + D (modal form of the state-space realisation; needs distinct nonzero poles, true for
+    every stable loop here).  Discrete: python-control's step response at the samples.
+    """
     T = ct.feedback(L, 1)
     if T.isdtime(strict=True):
         t = np.arange(0, t_end + T.dt / 2, T.dt)
-    else:
-        t = np.linspace(0, t_end, n)
-    r = ct.step_response(T, t)
-    return np.asarray(r.time), np.squeeze(np.asarray(r.outputs))
+        r = ct.step_response(T, t)
+        return np.asarray(r.time), np.squeeze(np.asarray(r.outputs))
+    t = np.linspace(0, t_end, n)
+    ssys = ct.ss(T)
+    A, B, C, D = (np.asarray(x, float) for x in (ssys.A, ssys.B, ssys.C, ssys.D))
+    lam, V = np.linalg.eig(A)
+    if np.any(np.abs(lam) < 1e-12) or np.linalg.cond(V) > 1e10:
+        r = ct.step_response(T, t)
+        return np.asarray(r.time), np.squeeze(np.asarray(r.outputs))
+    cv = (C @ V).ravel()
+    vb = np.linalg.solve(V, B).ravel()
+    E = np.expm1(np.outer(t, lam)) / lam
+    y = (E @ (cv * vb)).real + D[0, 0]
+    return t, y
 
 
 # --------------------------------------------------------------------------------------------------
@@ -301,10 +316,75 @@ DISCRETIZATIONS = ("zoh", "tustin", "backward_diff", "euler", "matched")
 
 
 def discretize(C, Ts: float, method: str):
-    """Controller C(s) -> C(z) with python-control's sample_system (``matched``: pole-zero matching)."""
+    """Controller C(s) -> C(z).
+
+    ``zoh``, ``tustin``, ``backward_diff``, ``euler`` (forward difference): python-control's
+    sample_system.  ``matched``: poles and zeros mapped by z = e^{sT}, zeros at infinity moved to
+    z = -1 up to the pole count minus one, gain matched at w = 1 rad/s (the DC gain is infinite
+    because of the integrator; 1 rad/s is above the lag corners and far below Nyquist).
+    """
     if method not in DISCRETIZATIONS:
         raise ValueError(f"unknown discretization {method!r}")
-    return ct.sample_system(C, Ts, method=method)
+    if method != "matched":
+        return ct.sample_system(C, Ts, method=method)
+    zc = np.exp(np.asarray(C.zeros()) * Ts)
+    pc = np.exp(np.asarray(C.poles()) * Ts)
+    nz_inf = len(pc) - len(zc) - 1
+    zc = np.concatenate([zc, -np.ones(max(nz_inf, 0))])
+    num, den = np.real(np.poly(zc)), np.real(np.poly(pc))
+    Cz = ct.tf(num, den, Ts)
+    w0 = 1.0
+    k = abs(np.squeeze(C(1j * w0))) / abs(np.squeeze(Cz(np.exp(1j * w0 * Ts))))
+    return ct.tf(k * num, den, Ts)
+
+
+def freq_response(L, w):
+    """L(jw) (continuous) or L(e^{jwT}) (discrete), shape like w."""
+    w = np.asarray(w, float)
+    x = np.exp(1j * w * L.dt) if L.isdtime(strict=True) else 1j * w
+    num, den = (np.asarray(a, float).ravel() for a in (L.num[0][0], L.den[0][0]))
+    return np.polyval(num, x) / np.polyval(den, x)
+
+
+def margins(L, *, wmin: float = 1e-5, n: int = 200001) -> dict:
+    """Gain and phase margins from the frequency response on a dense log grid (up to Nyquist).
+
+    Every gain crossover (|L| = 1) and phase crossover (L real negative) is found; PM is the smallest
+    phase margin over the gain crossovers, ``gm_db`` the gain increase that reaches -1 from the
+    phase crossovers with |L| < 1 (inf if none), ``gm_down_db`` the gain *reduction* margin from
+    crossovers with |L| > 1 (conditionally stable loops).  Stability from the closed-loop poles.
+    """
+    wmax = (math.pi / L.dt) * (1 - 1e-9) if L.isdtime(strict=True) else 1e5
+    w = np.logspace(math.log10(wmin), math.log10(wmax), n)
+    Lw = freq_response(L, w)
+    mag = np.abs(Lw)
+    gc = np.flatnonzero(np.diff(np.sign(mag - 1)) != 0)
+    pms, wcs = [], []
+    for i in gc:
+        f = (0 - math.log(mag[i])) / (math.log(mag[i + 1]) - math.log(mag[i]))
+        wc = w[i] * (w[i + 1] / w[i]) ** f
+        Lc = freq_response(L, np.array([wc]))[0]
+        ang = float(np.degrees(np.angle(Lc)))            # (-180, 180]; > 0 means a phase below -180
+        pms.append(180.0 + ang if ang <= 0 else ang - 180.0)
+        wcs.append(float(wc))
+    im = Lw.imag
+    pc = np.flatnonzero((np.diff(np.sign(im)) != 0) & (Lw.real[:-1] < 0))
+    gms_up, gms_dn, w180 = [], [], []
+    for i in pc:
+        f = im[i] / (im[i] - im[i + 1])
+        wp = w[i] + f * (w[i + 1] - w[i])
+        m = abs(freq_response(L, np.array([wp]))[0])
+        (gms_up if m < 1 else gms_dn).append(-20 * math.log10(m))
+        w180.append(float(wp))
+    T = ct.feedback(ct.ss(L), 1)
+    p = np.linalg.eigvals(np.asarray(T.A, float)) if np.asarray(T.A).size else np.array([])
+    stable = bool(np.all(np.abs(p) < 1)) if L.isdtime(strict=True) else bool(np.all(p.real < 0))
+    Sm, Tm = np.abs(1 / (1 + Lw)), np.abs(Lw / (1 + Lw))
+    k = int(np.argmin(pms)) if pms else None
+    return {"stable": stable, "pm_deg": pms[k] if pms else float("inf"), "wc": wcs[k] if pms else float("nan"),
+            "gm_db": min(gms_up) if gms_up else float("inf"), "gm_down_db": max(gms_dn) if gms_dn else float("-inf"),
+            "w180": w180, "n_gain_crossovers": len(wcs), "sp_db": 20 * math.log10(Sm.max()),
+            "tp_db": 20 * math.log10(Tm.max()), "max_abs_pole": float(np.abs(p).max()) if p.size else 0.0}
 
 
 def sampled_loop(P, C, Ts: float, *, method: str = "tustin", delay: int = 0):

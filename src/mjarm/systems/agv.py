@@ -343,11 +343,13 @@ def plant_tf(ps: ParamSet = PUBLISHED, form: str = "printed"):
 
 
 def table_row(ps: ParamSet, which: int, *, plant_form_freq="factored", plant_form_time="printed",
-              reading="corner", t_end=3.0) -> dict:
+              reading="corner", t_end: float | None = None) -> dict:
     """One Table 7.2/7.3 column recomputed: frequency figures on one plant form, step figures on another."""
     C = ref.controller(which, Kcw=ps.si("Kcw"), reading=reading)
     lm = ref.loop_metrics(C * plant_tf(ps, plant_form_freq))
-    t, y = ref.closed_loop_step(C * plant_tf(ps, plant_form_time), t_end=t_end)
+    t_end = t_end or (0.5 if which == 1 else 2.0)     # > 4 settling times of each loop
+    # 10 us grid: 1/20 of the last printed digit of tr, ts (1 ms)
+    t, y = ref.closed_loop_step(C * plant_tf(ps, plant_form_time), t_end=t_end, n=int(round(t_end / 1e-5)) + 1)
     sm = ref.step_metrics(t, y)
     return {"overshoot": sm.overshoot_pct, "tr": sm.tr_0_100, "ts": sm.ts_2pct, "Sp": lm.sp_db, "Tp": lm.tp_db,
             "wc": lm.wc, "GM": lm.gm_db, "PM": lm.pm_deg, "tr_10_90": sm.tr_10_90, "tr_5_95": sm.tr_5_95,
@@ -367,3 +369,174 @@ def _cmp(res, id_, fig, quantity, unit, sv, v, *, rtol=None, atol=None, errata=N
     return res.add(Comparison(id=f"agv.{id_}", source=SRC, figure_or_table=fig, quantity=quantity, unit=unit,
                               source_value=sv, value=None if v is None else float(v), value_text_params=vt,
                               rtol=rtol, atol=atol, errata=errata if errata else None, note=note))
+
+
+def _rounding_band(ps: ParamSet, which: int, reading: str = "corner") -> dict:
+    """Min/max of each table entry over the rounding box of the printed inputs.
+
+    tau_mec printed '4 ms' read as 4.0 +- 0.05 ms, tau_arm 2.73 +- 0.005 ms, Kw 0.095 +- 0.0005 V s/rad
+    (Kcw = 23.75 is printed exactly).  The corners of the box bound each entry (monotone in each input
+    over so small a box — checked by the mid-edge points below).
+    """
+    lo, hi = {}, {}
+    tm, ta, kw = ps.si("tau_mec"), ps.si("tau_arm"), ps.si("Kw")
+    for dtm in (-0.05e-3, 0.0, 0.05e-3):
+        for dta in (-0.005e-3, 0.0, 0.005e-3):
+            for dkw in (-0.0005, 0.0, 0.0005):
+                q = ps.replace(tau_mec=(tm + dtm) * 1e3, tau_arm=(ta + dta) * 1e3, Kw=kw + dkw)
+                row = table_row(q, which, reading=reading)
+                for k, v in row.items():
+                    lo[k] = min(lo.get(k, v), v)
+                    hi[k] = max(hi.get(k, v), v)
+    return {k: (lo[k], hi[k]) for k in lo}
+
+
+def _nichols_axes(ax, Ls: dict, *, Tp_db: float, Sp_db: float, title: str):
+    """Nichols plot of loops ``{label: L}`` with the |T| = Tp and |S| = Sp loci (eq 7.26)."""
+    w = np.logspace(-3, 4, 4000)
+    for i, (lab, L) in enumerate(Ls.items()):
+        Lw = np.squeeze(L(1j * w))
+        ph = np.degrees(np.unwrap(np.angle(Lw)))
+        ph = ph - 360 * np.round((ph[len(ph) // 2] + 180) / 360) if ph[len(ph) // 2] > 0 else ph
+        ax.plot(ph, 20 * np.log10(np.abs(Lw)), label=lab, color=plots.AXIS_COLORS[i])
+    P_, G_ = np.meshgrid(np.linspace(-360, 0, 721), np.linspace(-40, 40, 801))
+    Lg = 10 ** (G_ / 20) * np.exp(1j * np.radians(P_))
+    T = 20 * np.log10(np.abs(Lg / (1 + Lg)))
+    Sv = 20 * np.log10(np.abs(1 / (1 + Lg)))
+    ax.contour(P_, G_, T, levels=[Tp_db], colors=[plots.COLORS["reference"]], linestyles="--")
+    ax.contour(P_, G_, Sv, levels=[Sp_db], colors=[plots.COLORS["command"]], linestyles=":")
+    ax.plot([], [], "--", color=plots.COLORS["reference"], label=f"|T| = Tp = {Tp_db:.2f} dB (eq 7.26)")
+    ax.plot([], [], ":", color=plots.COLORS["command"], label=f"|S| = Sp = {Sp_db:.2f} dB (eq 7.26)")
+    ax.plot([-180], [0], "k+", ms=10)
+    ax.set_xlim(-270, -60)
+    ax.set_ylim(-40, 40)
+    ax.set_xlabel("phase of L(jw) [deg]")
+    ax.set_ylabel("|L(jw)| [dB]")
+    ax.set_title(title)
+    ax.legend(loc="upper left")
+
+
+@experiment(SYSTEM, "design", title="Requirements, Tables 7.2-7.3 recomputed, which plant and network reading",
+            reproduces="eqs 7.13-7.19, 7.22, 7.25-7.28; Tables 7.2, 7.3; Figs 7.4a, 7.5", source=SRC,
+            quick=True, cost_s=8.0)
+def exp_design(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    ps = PUBLISHED
+    res = ExperimentResult(f"{SYSTEM}.design", SYSTEM, "Design numbers of ch. 7 recomputed",
+                           "eqs 7.13-7.28, Tables 7.2-7.3, Figs 7.4-7.5")
+    d = derived(ps)
+    # --- parameters (eqs 7.13-7.16) -----------------------------------------------------------------
+    _cmp(res, "Jb", "eq 7.13 text", "main inertia JbL = JbR (b1 = 0.25 m from eq 7.14)", "kg m^2", 0.3, d["Jb"],
+         atol=0.05, note="printed to one digit; b1 from Jc gives 0.29595 (E004-01)", errata="E004-01")
+    _cmp(res, "Jc", "eq 7.14 text", "coupling inertia JcLR = JcRL", "kg m^2", -6.45e-3, d["Jc"], atol=5e-6,
+         note="b1 solved from this value: 0.25 m exactly")
+    _cmp(res, "b1", "eqs 7.13-7.14", "half-track b1 from Jb (vs the value from Jc)", "m", d["b1"], d["b1_from_Jb"],
+         atol=0.25 * (0.05 / 0.3) / 2 * 1.05,
+         note="b1 from Jb = 0.3 +- 0.05 spans [0.2348, 0.2617] m: contains 0.25 (E004-01)", errata="E004-01")
+    _cmp(res, "Jb0", "eq 7.15 text", "motor-side main inertia Jb/n^2", "kg m^2", 4.8e-4, d["Jb0"], atol=5e-6,
+         errata="E004-01", note="0.3/625 = 4.8e-4 exactly; the exact Jb gives 4.735e-4")
+    _cmp(res, "Jt", "eq 7.16 text", "total motor-side inertia Jt", "kg m^2", 8.077e-4, d["Jt_rounded"], atol=5e-8,
+         vt=d["Jt_exact"], note="value: with the printed Jb0; value_text_params: exact b1 = 0.25 (8.012e-4)")
+    _cmp(res, "tau_mec", "eq 7.19", "tau_mec = Jt Ra/(Kw Km) with the derived Ra", "ms", 4.0,
+         1e3 * d["Ra"] * ps.si("Jt_printed") / (ps.si("Kw") * ps.si("Km")), rtol=1e-12,
+         note=f"Ra = {d['Ra']:.6g} ohm, La = {d['La']:.6g} H derived from tau_mec, tau_arm with Km = Kw (E004-05)",
+         errata="E004-05")
+    # --- requirements (eqs 7.22, 7.25-7.28) -------------------------------------------------------
+    rq = ref.requirements(overshoot=ps.si("overshoot"), tr=ps.si("tr_req"), ts=ps.si("ts_req"),
+                          R0=ps.si("R0"), ebar=ps.si("ebar"), Kw=ps.si("Kw"))
+    db = lambda x: 20 * math.log10(x)
+    for key, sv, v, tol, unit, fig in [
+        ("Kcw_min", 23.75, rq["Kcw_min"], 0.005, "V/rad", "eq 7.22"),
+        ("zeta", 0.82, rq["zeta"], 0.01, "-", "eq 7.25"),
+        ("wnr", 22.56, rq["wnr"], 0.005, "rad/s", "eq 7.25"),
+        ("wns", 9.47, rq["wns"], 0.005, "rad/s", "eq 7.25"),
+        ("wn", 22.56, rq["wn"], 0.005, "rad/s", "eq 7.25"),
+        ("Tp", 1.074, rq["Tp_formula"], 0.0005, "-", "eq 7.26"),
+        ("Tp_dB", 0.62, db(rq["Tp_formula"]), 0.005, "dB", "eq 7.26"),
+        ("Sp", 1.2117, rq["Sp"], 0.00005, "-", "eq 7.26"),
+        ("Sp_dB", 1.668, db(rq["Sp"]), 0.0005, "dB", "eq 7.26"),
+        ("wc_min", 12.9, rq["wc"], 0.05, "rad/s", "eq 7.26"),
+        ("GMS", 5.72, rq["GMS"], 0.005, "-", "eq 7.27"),
+        ("GMS_dB", 15.15, db(rq["GMS"]), 0.005, "dB", "eq 7.27"),
+        ("PMS", 48.74, rq["PMS"], 0.005, "deg", "eq 7.27"),
+        ("GMT", 1.93, rq["GMT"], 0.005, "-", "eq 7.27"),
+        ("GMT_dB", 5.72, db(rq["GMT"]), 0.005, "dB", "eq 7.27"),
+        ("PMT", 55.49, rq["PMT"], 0.005, "deg", "eq 7.27"),
+        ("GM_req_dB", 15.15, db(rq["GM"]), 0.005, "dB", "eq 7.28"),
+        ("PM_req", 55.49, rq["PM"], 0.005, "deg", "eq 7.28"),
+        ("ws", 125.7, rq["ws"], 0.05, "rad/s", "§7.3"),
+    ]:
+        note = "half a unit of the last printed digit"
+        err = None
+        if key.startswith("Tp"):
+            note += ("; the printed formula is the resonance peak only for zeta < 0.707: with zeta = 0.826 "
+                     "the prototype has no peak (Tp = 1 = 0 dB) (E004-06)")
+            err = "E004-06"
+        _cmp(res, f"req.{key}", fig, f"requirement {key}", unit, sv, v, atol=tol, note=note, errata=err)
+    res.metrics["requirements"] = rq
+    res.metrics["Sp_prototype_numeric"] = ref.sp_of_prototype(rq["zeta"])
+    # --- Tables 7.2-7.3 ---------------------------------------------------------------------------
+    variants = {}
+    for which in (1, 2):
+        for pf in ("printed", "factored"):
+            for rd in (("printed", "inverted", "corner") if which == 2 else ("corner",)):
+                variants[f"C{which}/{pf}/{rd}"] = table_row(ps, which, plant_form_freq=pf, plant_form_time=pf,
+                                                            reading=rd)
+    res.metrics["table_variants"] = variants
+    bands = {1: _rounding_band(ps, 1), 2: _rounding_band(ps, 2)} if not ctx.quick else {}
+    for which, table, tab in ((1, TABLE_72, "72"), (2, TABLE_73, "73")):
+        row = table_row(ps, which)
+        for k, sv in table.items():
+            band = bands.get(which, {}).get(k)
+            note = ("frequency figures: factored plant (1+tau_mec s)(1+tau_arm s); step figures: printed plant "
+                    "eq 7.18; tr = 0->100 % (first reach of the final value), ts = last exit from the 2 % band; "
+                    "controller 2 networks read as corner frequencies (E004-03, E004-04)")
+            if band:
+                note += f"; input-rounding band [{band[0]:.4g}, {band[1]:.4g}]"
+                note += " contains the printed value" if band[0] <= sv <= band[1] else " does NOT contain it"
+            _cmp(res, f"table7{tab[1]}.{k}", f"Table 7.{tab[1]}", f"controller {which}: {k}", UNITS[k], sv, row[k],
+                 atol=HALF_ULP[tab][k], vt=variants[f"C{which}/printed/corner"][k], note=note, errata="E004-04")
+    res.metrics["rounding_bands"] = bands
+    # --- eq 7.22: ramp error of the type-1 loop (linear) -----------------------------------------
+    Kv = ps.si("Kcw") / ps.si("Kw")
+    _cmp(res, "ramp_error_linear", "eq 7.22", "steady ramp error R0/(Kpw Kcw), both controllers", "rad/s", 1.0,
+         ps.si("R0") / Kv, atol=1e-9, note="lag networks have unit DC gain, so both loops sit exactly on the bound")
+    # --- figures ------------------------------------------------------------------------------------
+    rqTp, rqSp = db(rq["Tp_formula"]), db(rq["Sp"])
+    C1, C2 = ref.controller(1), ref.controller(2)
+    Pf = plant_tf(ps, "factored")
+    fig, ax = plots.new_figure(1, 2, figsize=(10, 4.2))
+    _nichols_axes(ax[0, 0], {"L1 = Gcw1 Gw (factored plant)": C1 * Pf}, Tp_db=rqTp, Sp_db=rqSp,
+                  title="controller 1 (cf. Fig 7.4a)")
+    _nichols_axes(ax[0, 1], {"L2 = Gcw2 Gw, corner-frequency reading": C2 * Pf,
+                             "L2, networks as printed (lead)": ref.controller(2, reading="printed") * Pf},
+                  Tp_db=rqTp, Sp_db=rqSp, title="controller 2 (cf. Fig 7.5a)")
+    _fig(ctx, res, fig, "nichols", "Nichols plots of the loop functions with the Tp/Sp loci of eq 7.26 "
+         "(cf. seed 004 Figs 7.4a, 7.5a)")
+    w = np.logspace(-4, 4, 3000)
+    fig, ax = plots.new_figure(2, 1, figsize=(7, 6), sharex=True)
+    for i, (lab, L) in enumerate({"L1": C1 * Pf, "L2 (corner reading)": C2 * Pf}.items()):
+        Lw = np.squeeze(L(1j * w))
+        ax[0, 0].semilogx(w, 20 * np.log10(np.abs(Lw)), label=lab, color=plots.AXIS_COLORS[i])
+        ax[1, 0].semilogx(w, np.degrees(np.unwrap(np.angle(Lw))), color=plots.AXIS_COLORS[i])
+    ax[0, 0].axhline(0, color="k", lw=0.6)
+    ax[0, 0].axvline(rq["wc"], color=plots.COLORS["reference"], ls="--", label="wc,min = 12.9 rad/s (eq 7.26)")
+    ax[1, 0].axhline(-180, color="k", lw=0.6)
+    ax[0, 0].set_ylabel("|L| [dB]")
+    ax[1, 0].set_ylabel("phase [deg]")
+    ax[1, 0].set_xlabel("w [rad/s]")
+    ax[0, 0].legend()
+    _fig(ctx, res, fig, "bode", "Bode plots of L1 and L2 (cf. seed 004 Fig 7.5b)")
+    fig, ax = plots.new_figure(1, 2, figsize=(10, 4))
+    for j, (which, tend) in enumerate(((1, 0.25), (2, 1.5))):
+        for i, pf in enumerate(("printed", "factored")):
+            t, y = ref.closed_loop_step(ref.controller(which) * plant_tf(ps, pf), t_end=tend, n=20001)
+            ax[0, j].plot(t, y, label=f"plant eq 7.18 {pf}", color=plots.AXIS_COLORS[i])
+        ax[0, j].axhline(1, color=plots.COLORS["command"], lw=0.8, label="reference")
+        ax[0, j].set_xlabel("t [s]")
+        ax[0, j].set_ylabel("motor speed / reference [-]")
+        ax[0, j].set_title(f"controller {which} unit step (cf. Fig {'7.4b' if which == 1 else '7.6a'})")
+        ax[0, j].legend()
+    _fig(ctx, res, fig, "steps_linear", "Unit-step responses of the linear loops (cf. seed 004 Figs 7.4b, 7.6a)")
+    res.runtime_s = time.perf_counter() - t0
+    return res
