@@ -71,9 +71,28 @@ def experiment(system: str, name: str, *, title: str, reproduces: str, source: s
     return deco
 
 
-def load_all() -> None:
-    """Import every module of :mod:`mjarm.systems` (each registers itself)."""
+LOAD_ERRORS: dict[str, str] = {}
+
+
+def load_all(*, strict: bool = False) -> None:
+    """Import every module of :mod:`mjarm.systems` (each registers itself).
+
+    A module that fails to import does not take the others down: its traceback is kept in
+    :data:`LOAD_ERRORS` and a warning is printed (the report lists it as a crashed system);
+    ``strict=True`` re-raises instead (the tests use it).
+    """
+    import traceback
+    import warnings
     from . import systems
     for info in pkgutil.iter_modules(systems.__path__):
-        if not info.name.startswith("_"):
-            importlib.import_module(f"{systems.__name__}.{info.name}")
+        if info.name.startswith("_"):
+            continue
+        name = f"{systems.__name__}.{info.name}"
+        try:
+            importlib.import_module(name)
+            LOAD_ERRORS.pop(info.name, None)
+        except Exception as exc:
+            if strict:
+                raise
+            LOAD_ERRORS[info.name] = traceback.format_exc()
+            warnings.warn(f"mjarm: system module {name} failed to import: {exc!r}", RuntimeWarning, stacklevel=2)
