@@ -1,0 +1,1088 @@
+"""Seed 002: a single flexible link on an electrohydraulic rotary actuator (ERLS model).
+
+Two models of the arm:
+
+* **thesis** — the program's own one-shape-function ERLS model (eqs 2.1-2.2, App. A/B), its
+  computed-torque controller on the total angle Φ = θ + V/L (eqs 3.1-3.12) and the inverse
+  hydraulics (3.13): :mod:`mjarm.reference.flexible_erls` (numpy, no MuJoCo).
+* **physical** — the 1 m double flat-bar steel beam in MuJoCo: a chain of rigid segments with
+  hinge stiffness k = EI/ℓ (and stiffness-proportional damping) in the Hencky bar-chain layout
+  (hinges at the centres of N equal cells, half cells at both ends), which converges as 1/N²
+  where the naive layout (a hinge at the start of each segment) converges as 1/N; a tip body with
+  the payload; the hub driven through :class:`~mjarm.systems.flexible_hydraulics.HydraulicServoDrive`.
+
+Units: SI, valve current in mA.  Parameters with provenance: :data:`TABLE1`, :data:`PROGRAM`.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..errors import ParameterError, check_finite_number
+from ..params import P, ParamSet
+from ..plots import AXIS_COLORS, COLORS, new_figure, save
+from ..reference import flexible_beam as eb
+from ..reference import flexible_erls as erls
+from ..registry import ExperimentContext, System, experiment, register_system
+from ..results import Comparison, ExperimentResult
+from .flexible_hydraulics import HydraulicParams, HydraulicServoDrive
+
+SYSTEM = "flexible"
+SOURCE = "seed 002 (single-link flexible manipulator, ERLS model, electrohydraulic actuator)"
+S = "seed 002"
+LOADS = (0.0, 2.115, 4.233)
+GAINS = ((2.0, 1.0), (4.0, 4.0), (8.0, 16.0))   # Table 3 (case 2 row lost in the OCR; Kp = Kv²/4)
+G_PHYS = 9.80665
+
+# ---------------------------------------------------------------------------------------------
+# Parameters (as printed; to_si factor; where printed)
+# ---------------------------------------------------------------------------------------------
+TABLE1 = ParamSet("table1", [
+    P("L", 0.9985, "m", 1, "m", f"{S}, Table 1 (arm length)", lo_open=True),
+    P("t", 0.003175, "m", 1, "m", f"{S}, Table 1 (beam thickness, 1/8 in)", lo_open=True),
+    P("w", 0.0762, "m", 1, "m", f"{S}, Table 1 (beam width, 3 in)", lo_open=True),
+    P("d", 0.05715, "m", 1, "m", f"{S}, Table 1 (distance between the bars; horizontal, no effect on "
+      "vertical bending)"),
+    P("m_arm", 4.8565, "kg", 1, "kg", f"{S}, Table 1 (arm mass; the program's H11(1,1) = ρA = 4.856519 kg/m)",
+      lo_open=True),
+    P("E", 2.0e11, "N/m^2", 1, "Pa", f"{S}, Table 1 (OCR '20EIll'), App. B XINIT E=2.0D11", lo_open=True),
+    P("rho", 7861.05, "kg/m^3", 1, "kg/m^3", f"{S}, Table 1, App. B MU", lo_open=True),
+], description="Geometry and material of the physical arm")
+
+PROGRAM = ParamSet("as-run", [
+    P("ZI", 4.065e-10, "m^4", 1, "m^4", f"{S}, App. B XINIT 'ZI=4.065D-1' (OCR)",
+      "reconstructed: two bars, 2·w·t³/12 = 4.0648e-10 m⁴ (E002-02)", lo_open=True),
+    P("A", 6.17795e-4, "m^2", 1, "m^2", f"{S}, App. B XINIT A", "effective area; ρA = 4.8565 kg/m = H11(1,1)"),
+    P("XMR", 9.00011451, "kg", 1, "kg", f"{S}, App. B XINIT MR (rotor mass; enters nothing planar)"),
+    P("XIR22", 0.02746713, "kg·m^2", 1, "kg·m^2", f"{S}, App. B FORM XIR(2,2)=XIR(3,3)",
+      "rotor inertia about the hub axis = XIR(2,2)+XIR(3,3) = 0.05493426 kg·m²"),
+    P("MX", 0.016785459, "kg·m", 1, "kg·m", f"{S}, App. B FORM XIL(1,2) (2.1151 kg load)"),
+    P("IXX", 1.77679e-4, "kg·m^2", 1, "kg·m^2", f"{S}, App. B FORM XIL(2,2) (2.1151 kg load)"),
+    P("IYY", 2.986791e-3, "kg·m^2", 1, "kg·m^2", f"{S}, App. B FORM XIL(3,3) (2.1151 kg load)"),
+    P("ML", 2.1151, "kg", 1, "kg", f"{S}, App. B XINIT ML (printed run THESI9V(2.11kg))"),
+    P("ITORQ", 44.55495051, "N·m", 1, "N·m", f"{S}, App. B XINIT ITORQ (initial torque, 2.1151 kg run)"),
+    P("DM", 6.2271e-5, "m^3/rad", 1, "m^3/rad", f"{S}, App. B XINIT DM (motor displacement)", lo_open=True),
+    P("TE", 0.9, "-", 1, "-", f"{S}, App. B XINIT TE (torque efficiency)", lo_open=True, hi=1.0),
+    P("CTM", 3.7064772e-13, "m^3/(s·Pa)", 1, "m^3/(s·Pa)", f"{S}, App. B XINIT CTM (leakage)"),
+    P("KV", 2.402953e-9, "m^3/(s·mA·Pa^0.5)", 1, "m^3/(s·mA·Pa^0.5)", f"{S}, App. B XINIT (OCR 'v=2.4oz9530-o9')",
+      "valve sizing constant; current in mA (E002-01)", lo_open=True),
+    P("PS", 1.37888e7, "Pa", 1, "Pa", f"{S}, App. B XINIT PS (2000 psi)", lo_open=True),
+    P("VT", 3.05127e-4, "m^3", 1, "m^3", f"{S}, App. B XINIT VT", lo_open=True),
+    P("BE", 690e6, "Pa", 1, "Pa", f"{S}, App. B XINIT BE (bulk modulus)", lo_open=True),
+    P("POSO2", -0.146064149, "m", 1, "m", f"{S}, App. B XINIT POSO(2) (initial tip deflection, 2.1151 kg)", lo=None),
+    P("C1", 0.515462194, "-", 1, "-", f"{S}, App. B COMMON/FCDATA", lo=None),
+    P("C2", -0.205906794, "-", 1, "-", f"{S}, App. B COMMON/FCDATA", lo=None),
+    P("A1P", 1.362220557, "-", 1, "-", f"{S}, App. B COMMON/FCDATA (= (sin β₁L+sinh β₁L)/(cos β₁L+cosh β₁L))"),
+    P("A2P", 0.981867539, "-", 1, "-", f"{S}, App. B COMMON/FCDATA"),
+    P("BETA1", 1.877920950, "1/m", 1, "1/m", f"{S}, App. B COMMON/FCDATA (= 1.875104069/L, eq. 2.8)"),
+    P("BETA2", 4.701142847, "1/m", 1, "1/m", f"{S}, App. B COMMON/FCDATA (= 4.694091133/L, eq. 2.8)"),
+    P("G", 9.8066, "m/s^2", 1, "m/s^2", f"{S}, App. B FORM G(3,1)"),
+    P("DELT", 0.006, "s", 1, "s", f"{S}, App. B CONTROL DELT (METHOD ADAMS)", lo_open=True),
+    P("FINTIM", 5.0, "s", 1, "s", f"{S}, App. B CONTROL FINTIM", lo_open=True),
+    P("I_SAT", 15.0, "mA", 1e-3, "A", f"{S}, ch. IV.F (saturation at 15 milliamp)", lo_open=True),
+    P("F_DAMP", 2.0, "Hz", 2 * math.pi, "rad/s", f"{S}, ch. IV.E ('fundamental frequency predicted to be 2 HZ')"),
+], description="Constants of the App. B program (XINIT, FORM, FCDATA, CONTROL)")
+
+# Published numbers (Tables 2, 5, 6; ch. IV text)
+TABLE2 = {0.0: 0.06111, 2.115: -0.14628, 4.233: -0.23155}                         # rad
+TABLE5 = {0.0: (82.559, 84.041, 89.969), 2.115: (148.11, 155.64, 185.76), 4.233: (125.73, 139.68, 183.44)}
+TABLE6 = {"step": 183.41, "planned": 106.58}                                      # N·m, 4.233 kg, Kp=16
+SETTLING_TEXT = {1.0: 4.0, 4.0: 2.0, 16.0: 1.0}                                   # s, ch. IV.A
+
+
+def hydraulic_params(p: ParamSet = PROGRAM) -> HydraulicParams:
+    return HydraulicParams(K=p.si("KV"), Ps=p.si("PS"), Dm=p.si("DM"), Ctm=p.si("CTM"), Vt=p.si("VT"),
+                           Be=p.si("BE"), eta=p.si("TE"), I_max=p.v("I_SAT"))
+
+
+def tip_inertia(load_kg: float, p: ParamSet = PROGRAM) -> float:
+    """Rotary inertia of the payload about its centre [kg·m²]: XIL(2,2)+XIL(3,3) scaled by M_L/2.1151."""
+    return (p.si("IXX") + p.si("IYY")) * load_kg / p.si("ML")
+
+
+@dataclasses.dataclass(frozen=True)
+class Beam:
+    """The physical beam in SI: EI from the two bar sections (Table 1), ρA = m_arm / L."""
+
+    L: float
+    EI: float
+    rhoA: float
+    Jr: float
+
+    @classmethod
+    def from_params(cls, t1: ParamSet = TABLE1, p: ParamSet = PROGRAM) -> "Beam":
+        I = 2 * t1.si("w") * t1.si("t") ** 3 / 12.0
+        return cls(L=t1.si("L"), EI=t1.si("E") * I, rhoA=t1.si("m_arm") / t1.si("L"), Jr=2 * p.si("XIR22"))
+
+
+# ---------------------------------------------------------------------------------------------
+# The physical arm in MuJoCo
+# ---------------------------------------------------------------------------------------------
+DEFAULT_N = 16
+DEFAULT_LAYOUT = "hencky"
+DEFAULT_ZETA_STRUCT = 0.01       # assumed structural damping ratio of the first clamped mode (steel)
+TIMESTEP = 2e-4
+PAYLOAD_SIDE = math.sqrt(6 * (PROGRAM.si("IXX") + PROGRAM.si("IYY")) / PROGRAM.si("ML"))   # 0.0947 m
+HUB_HEIGHT = 1.4
+
+
+def segment_lengths(L: float, n: int, layout: str) -> tuple[float, list[float]]:
+    """(root piece length, lengths of the n jointed pieces) for a layout."""
+    if layout == "naive":
+        return 0.0, [L / n] * n
+    if layout == "hencky":
+        ell = L / n
+        return ell / 2, [ell] * (n - 1) + [ell / 2]
+    raise ParameterError("layout", layout, "'hencky' or 'naive'")
+
+
+def build_spec(*, n_segments: int = DEFAULT_N, layout: str = DEFAULT_LAYOUT, load_kg: float = 0.0,
+               zeta_struct: float = DEFAULT_ZETA_STRUCT, timestep: float = TIMESTEP,
+               beam: Beam | None = None, gravity: bool = True) -> mujoco.MjSpec:
+    """The flexible link as an :class:`mujoco.MjSpec` (the generator of models/flexible_link/).
+
+    Hinge stiffness k = EI/ℓ (ℓ = L/N: the curvature of a cell lumped at its hinge); damping
+    c = (2ζ/ω₁)·k, ω₁ the Euler-Bernoulli clamped first frequency with the payload.
+    """
+    n = int(n_segments)
+    if n < 1 or n > 200:
+        raise ParameterError("n_segments", n_segments, "an integer in [1, 200]")
+    beam = beam or Beam.from_params()
+    load_kg = check_finite_number("load", load_kg, lo=0.0, hi=20.0)
+    root, pieces = segment_lengths(beam.L, n, layout)
+    ell = beam.L / n
+    k = beam.EI / ell
+    w1 = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load_kg, tip_inertia(load_kg), n=1)[0]
+    c = 2 * zeta_struct / w1 * k
+    t = TABLE1.si("t")
+    width = 2 * TABLE1.si("w") / 2 + TABLE1.si("d")   # visual: both bars and the gap between them
+
+    spec = mujoco.MjSpec()
+    spec.modelname = "flexible_link"
+    spec.option.timestep = timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.gravity = [0, 0, -G_PHYS if gravity else 0.0]
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    spec.compiler.degree = False
+    spec.add_material(name="steel", rgba=[0.55, 0.58, 0.62, 1])
+    spec.add_material(name="load", rgba=[0.75, 0.35, 0.2, 1])
+    spec.add_material(name="hub", rgba=[0.25, 0.3, 0.45, 1])
+
+    wb = spec.worldbody
+    base = wb.add_body(name="base", pos=[0, 0, HUB_HEIGHT])
+    base.add_geom(name="pedestal", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.06, 0.08, HUB_HEIGHT / 2],
+                  pos=[-0.09, 0, -HUB_HEIGHT / 2], material="hub", contype=0, conaffinity=0, mass=0)
+    hub = base.add_body(name="hub")
+    hub.add_joint(name="hub", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, -1, 0])
+    # rotor of the Hyd-Ro-Wrist: mass MR; a solid cylinder about the hub axis with ½ m r² = J_r
+    r_rotor = math.sqrt(2 * beam.Jr / PROGRAM.si("XMR"))
+    hub.add_geom(name="rotor", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r_rotor, 0.04, 0],
+                 quat=[math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0], material="hub",
+                 contype=0, conaffinity=0, mass=PROGRAM.si("XMR"))
+    hub.add_site(name="hub_site", pos=[0, 0, 0], size=[0.01, 0, 0])
+    parent = hub
+    if root > 0:
+        rb = hub.add_body(name="root")
+        rb.add_geom(name="root_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=[root / 2, width / 2, t / 2],
+                    pos=[root / 2, 0, 0], mass=beam.rhoA * root, material="steel", contype=0, conaffinity=0)
+        parent = rb
+    offset = root                  # position of the next hinge in the parent's frame
+    for i, li in enumerate(pieces, start=1):
+        b = parent.add_body(name=f"seg{i}", pos=[offset, 0, 0])
+        b.add_joint(name=f"flex{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, -1, 0], stiffness=k, damping=c)
+        b.add_geom(name=f"seg{i}_geom", type=mujoco.mjtGeom.mjGEOM_BOX, size=[li / 2, width / 2, t / 2],
+                   pos=[li / 2, 0, 0], mass=beam.rhoA * li, material="steel", contype=0, conaffinity=0)
+        parent = b
+        offset = li
+    tip = parent.add_body(name="tip", pos=[pieces[-1], 0, 0])
+    # payload: a box of side s in the x-z plane with M s²/6 = J (rotary inertia of XIL, scaled)
+    side = PAYLOAD_SIDE
+    tip.add_geom(name="payload", type=mujoco.mjtGeom.mjGEOM_BOX, size=[side / 2, width / 2, side / 2],
+                 material="load", contype=0, conaffinity=0, mass=load_kg)
+    tip.add_site(name="tip_site", pos=[0, 0, 0], size=[0.01, 0, 0])
+    spec.add_actuator(name="hub_motor", target="hub", trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                      gear=[1, 0, 0, 0, 0, 0])
+    spec.add_sensor(name="hub_angle", type=mujoco.mjtSensor.mjSENS_JOINTPOS, objname="hub",
+                    objtype=mujoco.mjtObj.mjOBJ_JOINT)
+    spec.add_sensor(name="tip_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objname="tip_site",
+                    objtype=mujoco.mjtObj.mjOBJ_SITE)
+    spec.add_key(name="home", qpos=[0.0] * (1 + n), qvel=[0.0] * (1 + n), ctrl=[0.0])
+    return spec
+
+
+def write_model_files(directory: Path | None = None) -> Path:
+    """Write models/flexible_link/flexible_link.xml from :func:`build_spec` (defaults)."""
+    from ..models import models_dir
+    directory = Path(directory or models_dir() / "flexible_link")
+    xml = build_spec().to_xml()
+    header = ("<!-- Generated by mjarm.systems.flexible.write_model_files() from build_spec() defaults:\n"
+              f"     Hencky bar chain, N = {DEFAULT_N}, payload 0 kg. SI units; see README.md for every number. -->\n")
+    path = directory / "flexible_link.xml"
+    path.write_text(header + xml)
+    return path
+
+
+def set_payload(spec: mujoco.MjSpec, load_kg: float) -> mujoco.MjSpec:
+    """MjSpec edit: payload mass and rotary inertia of the tip body."""
+    load_kg = check_finite_number("load", load_kg, lo=0.0, hi=20.0)
+    spec.geom("payload").mass = load_kg
+    return spec
+
+
+def physical_model(load_kg: float = 0.0, *, n_segments: int = DEFAULT_N, layout: str = DEFAULT_LAYOUT,
+                   zeta_struct: float = DEFAULT_ZETA_STRUCT, timestep: float = TIMESTEP,
+                   gravity: bool = True, from_file: bool | None = None) -> mujoco.MjModel:
+    """Compiled physical arm.  The default discretisation is loaded from models/flexible_link/
+    (scene.xml) and edited through MjSpec; other discretisations are generated by build_spec."""
+    from ..models import compile_spec, load_spec
+    default = (n_segments == DEFAULT_N and layout == DEFAULT_LAYOUT and zeta_struct == DEFAULT_ZETA_STRUCT)
+    if from_file is None:
+        from_file = default
+    if from_file:
+        spec = load_spec("flexible_link")
+        set_payload(spec, load_kg)
+        # the file's joint damping is for the 0 kg payload; rescale to the payload's ω₁ (MjSpec edit)
+        beam = Beam.from_params()
+        w1 = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load_kg, tip_inertia(load_kg), 1)[0]
+        for j in spec.joints:
+            if j.name.startswith("flex"):
+                j.damping = 2 * zeta_struct / w1 * j.stiffness
+        spec.option.timestep = timestep
+        if not gravity:
+            spec.option.gravity = [0, 0, 0]
+    else:
+        spec = build_spec(n_segments=n_segments, layout=layout, load_kg=load_kg, zeta_struct=zeta_struct,
+                          timestep=timestep, gravity=gravity)
+    return compile_spec(spec)
+
+
+def flex_dofs(model: mujoco.MjModel) -> np.ndarray:
+    return np.array([model.jnt_dofadr[j] for j in range(model.njnt) if model.joint(j).name.startswith("flex")])
+
+
+def clamped_linearization(model: mujoco.MjModel):
+    """(M, K, f_g, Jz): hub locked, at q = 0: mass and stiffness of the flex DOFs, gravity
+    generalized force and the tip's vertical Jacobian row (shape (n,))."""
+    d = mujoco.MjData(model)
+    mujoco.mj_forward(model, d)
+    nv = model.nv
+    Mf = np.zeros((nv, nv))
+    mujoco.mj_fullM(model, d, Mf)
+    idx = flex_dofs(model)
+    K = np.diag([model.jnt_stiffness[model.dof_jntid[i]] for i in idx])
+    jacp = np.zeros((3, nv))
+    mujoco.mj_jacSite(model, d, jacp, None, model.site("tip_site").id)
+    return Mf[np.ix_(idx, idx)], K, -d.qfrc_bias[idx].copy(), jacp[2, idx].copy()
+
+
+def clamped_frequencies(model: mujoco.MjModel, n: int = 3) -> np.ndarray:
+    """First n natural frequencies [rad/s] with the hub locked (no gravity stiffness)."""
+    from scipy.linalg import eigh
+    M, K, _, _ = clamped_linearization(model)
+    w2 = eigh(K, M, eigvals_only=True)
+    return np.sqrt(np.sort(w2)[:n])
+
+
+def linear_static_deflection(model: mujoco.MjModel) -> float:
+    """Linear static tip deflection [m, positive down] under gravity, hub locked at θ = 0."""
+    M, K, f, Jz = clamped_linearization(model)
+    q = np.linalg.solve(K, f)
+    return float(-Jz @ q)
+
+
+def static_equilibrium(model: mujoco.MjModel, hub_angle: float = 0.0, *, tol: float = 1e-12,
+                       maxiter: int = 200) -> mujoco.MjData:
+    """Nonlinear static equilibrium of the flex joints with the hub held at ``hub_angle``
+    (fixed point q = −K⁻¹·bias(q)); returns data with qvel = 0 and the hub's gravity torque in
+    ``qfrc_bias[0]``."""
+    d = mujoco.MjData(model)
+    idx = flex_dofs(model)
+    k = np.array([model.jnt_stiffness[model.dof_jntid[i]] for i in idx])
+    hub_q = model.jnt_qposadr[model.joint("hub").id]
+    d.qpos[hub_q] = hub_angle
+    for _ in range(maxiter):
+        mujoco.mj_forward(model, d)
+        qn = -d.qfrc_bias[idx] / k
+        err = np.max(np.abs(qn - d.qpos[idx]))
+        d.qpos[idx] = qn
+        if err < tol:
+            break
+    mujoco.mj_forward(model, d)
+    return d
+
+
+def tip_coordinates(model: mujoco.MjModel, data: mujoco.MjData, _jac=None):
+    """(θ, θ̇, V, V̇, Φ) of the physical arm in the thesis' coordinates.
+
+    θ = hub angle (positive up); V = tip displacement normal to the hub line (the ERLS link; the
+    program's shape function is clamped at the hub, ψ'(−L) = 0); Φ = θ + V/L (eq. 2.6).
+    """
+    hub = model.jnt_qposadr[model.joint("hub").id]
+    th, thd = float(data.qpos[hub]), float(data.qvel[model.jnt_dofadr[model.joint("hub").id]])
+    sid = model.site("tip_site").id
+    p = data.site_xpos[sid] - data.site_xpos[model.site("hub_site").id]
+    jac = np.zeros((3, model.nv)) if _jac is None else _jac
+    mujoco.mj_jacSite(model, data, jac, None, sid)
+    v = jac @ data.qvel
+    c, s = math.cos(th), math.sin(th)
+    V = -s * p[0] + c * p[2]
+    Vd = -s * v[0] + c * v[2] - thd * (c * p[0] + s * p[2])
+    L = TABLE1.si("L")
+    return th, thd, V, Vd, th + V / L
+
+
+# ---------------------------------------------------------------------------------------------
+# Controllers on the physical arm (one call per physics step, before mj_step)
+# ---------------------------------------------------------------------------------------------
+class ThesisControllerPhysical:
+    """The thesis controller (3.11) + inverse hydraulics (3.13) run on the MuJoCo arm.
+
+    It measures θ, θ̇, V, V̇ on the MuJoCo arm, evaluates the ERLS model's coefficients (the
+    program's model for the same payload), and commands the current of subroutine REC (its
+    finite-difference rate uses the program's DELT = 0.006 s) through the hydraulic drive.
+    """
+
+    def __init__(self, drive: HydraulicServoDrive, erls_model: erls.ErlsModel, *, target: float, kv: float,
+                 kp: float, phi_d_fn=None):
+        self.drive, self.m, self.target, self.kv, self.kp = drive, erls_model, target, kv, kp
+        self.phi_d_fn = phi_d_fn
+        self.last = (0.0, 0.0)
+
+    def reset(self, model, data):
+        self._jac = np.zeros((3, model.nv))
+
+    def __call__(self, model, data):
+        th, thd, V, Vd, _ = tip_coordinates(model, data, self._jac)
+        phi_d = self.target if self.phi_d_fn is None else self.phi_d_fn(data.time)
+        T = self.m.required_torque(th, thd, V, Vd, phi_d, self.kv, self.kp)[0]
+        I = self.m.required_current(T, self.drive.PL, thd)
+        self.last = (T, I)
+        self.drive.apply(data, I)
+
+
+def zv_shaper(omega: float, zeta: float, *, robust: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """ZV (or, ``robust``, ZVD) input shaper (Singer & Seering 1990): impulse times, amplitudes.
+
+    ZVD: amplitudes (1, 2K, K²)/(1 + K)², times 0, π/ω_d, 2π/ω_d, K = exp(−ζπ/sqrt(1−ζ²));
+    zero residual vibration and zero sensitivity to the frequency at ω.
+    """
+    wd = omega * math.sqrt(1 - zeta * zeta)
+    K = math.exp(-zeta * math.pi / math.sqrt(1 - zeta * zeta))
+    if robust:
+        return np.array([0.0, math.pi / wd, 2 * math.pi / wd]), np.array([1.0, 2 * K, K * K]) / (1.0 + K) ** 2
+    return np.array([0.0, math.pi / wd]), np.array([1.0, K]) / (1.0 + K)
+
+
+def clamped_frequency_at(model: mujoco.MjModel, hub_angle: float) -> float:
+    """First frequency [rad/s] with the hub locked at ``hub_angle``, linearised about the static
+    (sagged) equilibrium there, gravity's geometric stiffness included."""
+    from scipy.linalg import eig
+    d = static_equilibrium(model, hub_angle)
+    idx = flex_dofs(model)
+    nv = model.nv
+    Mf = np.zeros((nv, nv))
+    mujoco.mj_fullM(model, d, Mf)
+    Kf = np.zeros((len(idx), len(idx)))
+    eps = 1e-6
+    for a, i in enumerate(idx):
+        f = []
+        for sgn in (1, -1):
+            dd = mujoco.MjData(model)
+            dd.qpos[:] = d.qpos
+            dd.qpos[model.jnt_qposadr[model.dof_jntid[i]]] += sgn * eps
+            mujoco.mj_forward(model, dd)
+            f.append(dd.qfrc_passive[idx] - dd.qfrc_bias[idx])
+        Kf[:, a] = -(f[0] - f[1]) / (2 * eps)
+    w2 = np.real(eig(Kf, Mf[np.ix_(idx, idx)], right=False))
+    return float(np.sqrt(np.min(w2[w2 > 0])))
+
+
+def quintic(s):
+    s = np.clip(s, 0.0, 1.0)
+    return s ** 3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2
+
+
+class ShapedHubServo:
+    """New controller: collocated hub servo through the valve, ZV-shaped quintic hub reference.
+
+    * Hub target θ* such that the *static* tip angle θ* + V_s(θ*)/L equals the tip target (the
+      gravity sag V_s from the MuJoCo model's static equilibrium).
+    * Reference: quintic θ₀ → θ* over ``move_time``, convolved with a ZV shaper tuned to the
+      clamped first mode ω₁ (the stiff hydraulic hub is nearly a clamp) → no residual vibration of
+      mode 1 in the linear limit; modes 2-3 are above the reference's bandwidth.
+    * Valve law: the servovalve is a flow source (2.9), so the current is the flow feedforward
+      D_m θ̇_ref + C_tm P_L plus a hub position loop D_m k_θ (θ_ref − θ), minus a pressure
+      feedback k_c (P_L − P_hold cos θ_ref) relative to the gravity-holding pressure, which damps the
+      otherwise undamped hydraulic resonance (ω_h ≈ 60-140 rad/s; a position loop around an
+      undamped resonance is unstable for any gain); all converted to current at the present P_L
+      (inverse of 2.9).  Collocated and passive: no internal dynamics
+      is left uncontrolled (cf. the thesis' Φ output, whose zero dynamics are unstable).
+    """
+
+    def __init__(self, drive: HydraulicServoDrive, *, theta0: float, theta_star: float, omega1: float,
+                 hold_torque: float, move_time: float = 2.0, k_theta: float = 10.0, k_c: float = 1.2e-11,
+                 zeta1: float = DEFAULT_ZETA_STRUCT, shaping: bool = True):
+        self.drive = drive
+        self.th0, self.th1, self.T = theta0, theta_star, move_time
+        self.times, self.amps = zv_shaper(omega1, zeta1) if shaping else (np.array([0.0]), np.array([1.0]))
+        self.k_theta, self.k_c = k_theta, k_c
+        self.P_hold = drive.p.pressure_for_torque(hold_torque)
+
+    def reference(self, t):
+        """Shaped hub reference (θ_ref, θ̇_ref) at time t."""
+        pos, vel = 0.0, 0.0
+        for ti, ai in zip(self.times, self.amps):
+            s, ds = quintic((t - ti) / self.T)
+            pos += ai * s
+            vel += ai * ds / self.T
+        return self.th0 + (self.th1 - self.th0) * pos, (self.th1 - self.th0) * vel
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] + self.T)
+
+    def reset(self, model, data):
+        self.qadr = model.jnt_qposadr[model.joint("hub").id]
+
+    def __call__(self, model, data):
+        p = self.drive.p
+        th = data.qpos[self.qadr]
+        ref, vref = self.reference(data.time)
+        PL = self.drive.PL
+        # pressure feedback relative to the gravity-holding pressure at the reference angle: a
+        # flow-pressure coefficient k_c that damps the hydraulic resonance (Merritt's ζ_h ∝ K_ce)
+        P_ff = self.P_hold * math.cos(ref)
+        Q = p.Dm * (vref + self.k_theta * (ref - th)) + p.Ctm * PL - self.k_c * (PL - P_ff)
+        self.drive.apply(data, p.current_for_flow(Q, PL))
+
+
+# ---------------------------------------------------------------------------------------------
+# Running the physical arm
+# ---------------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class PhysicalRun:
+    t: np.ndarray
+    theta: np.ndarray
+    V: np.ndarray
+    phi: np.ndarray
+    current: np.ndarray
+    torque: np.ndarray
+    PL: np.ndarray
+    qpos: np.ndarray
+    diverged_at: float | None = None
+    meta: dict = dataclasses.field(default_factory=dict)
+
+
+def hub_angle_for_tip(model: mujoco.MjModel, tip_angle: float) -> float:
+    """θ* with θ* + V_s(θ*)/L = tip_angle (static sag from the MuJoCo equilibrium), by secant."""
+    def phi_of(th):
+        d = static_equilibrium(model, th)
+        return tip_coordinates(model, d)[4]
+    a, b = tip_angle, tip_angle + 0.05
+    fa, fb = phi_of(a) - tip_angle, phi_of(b) - tip_angle
+    for _ in range(30):
+        if abs(fb) < 1e-12 or fb == fa:
+            break
+        a, b, fa = b, b - fb * (b - a) / (fb - fa), fb
+        fb = phi_of(b) - tip_angle
+    return b
+
+
+def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 1.0, kv: float = 8.0,
+                 kp: float = 16.0, duration: float | None = None, saturate: bool = True,
+                 record_every: int = 25, timestep: float = TIMESTEP, move_time: float = 2.0,
+                 shaping: bool = True, input: str = "step") -> PhysicalRun:
+    """Move the physical MuJoCo arm from rest (static sag at θ = 0, P_L holding it)."""
+    model = physical_model(load_kg, timestep=timestep)
+    d0 = static_equilibrium(model, 0.0)
+    data = mujoco.MjData(model)
+    data.qpos[:] = d0.qpos
+    mujoco.mj_forward(model, data)
+    hp = hydraulic_params()
+    drive = HydraulicServoDrive(model, params=hp, saturate=saturate)
+    hold = float(d0.qfrc_bias[model.jnt_dofadr[model.joint("hub").id]])
+    drive.reset(data, hp.pressure_for_torque(hold))
+    meta = {"load_kg": load_kg, "controller": controller, "target": target}
+    if controller == "thesis":
+        m = erls.ErlsModel(load_kg)
+        phi0 = tip_coordinates(model, data)[4]
+        fn = None if input == "step" else (lambda t: float(erls.planned_input(t, phi0, target)))
+        ctl = ThesisControllerPhysical(drive, m, target=target, kv=kv, kp=kp, phi_d_fn=fn)
+        duration = 5.0 if duration is None else duration
+        meta.update(kv=kv, kp=kp)
+    elif controller == "shaped":
+        th_star = hub_angle_for_tip(model, target)
+        w1 = clamped_frequency_at(model, th_star)
+        ctl = ShapedHubServo(drive, theta0=0.0, theta_star=th_star, omega1=w1, move_time=move_time,
+                             shaping=shaping, hold_torque=hold)
+        duration = ctl.duration + 2.0 if duration is None else duration
+        meta.update(theta_star=th_star, omega1=w1, move_time=move_time, shaping=shaping,
+                    move_end=ctl.duration)
+    else:
+        raise ParameterError("controller", controller, "'thesis' or 'shaped'")
+    ctl.reset(model, data)
+    nsteps = int(round(duration / model.opt.timestep))
+    nrec = nsteps // record_every + 1
+    out = {k: np.full(nrec, np.nan) for k in ("t", "theta", "V", "phi", "current", "torque", "PL")}
+    qpos = np.full((nrec, model.nq), np.nan)
+    jac = np.zeros((3, model.nv))
+    diverged = None
+    i = 0
+    for k in range(nsteps + 1):
+        if k % record_every == 0:
+            th, thd, V, Vd, phi = tip_coordinates(model, data, jac)
+            for key, val in (("t", data.time), ("theta", th), ("V", V), ("phi", phi), ("current", drive.current),
+                             ("torque", data.ctrl[0]), ("PL", drive.PL)):
+                out[key][i] = val
+            qpos[i] = data.qpos
+            i += 1
+            if not (np.all(np.isfinite(data.qpos)) and abs(th) < 20 and abs(V) < 2 * TABLE1.si("L")):
+                diverged = float(data.time)
+                break
+        if k == nsteps:
+            break
+        ctl(model, data)
+        mujoco.mj_step(model, data)
+    return PhysicalRun(t=out["t"][:i], theta=out["theta"][:i], V=out["V"][:i], phi=out["phi"][:i],
+                       current=out["current"][:i], torque=out["torque"][:i], PL=out["PL"][:i],
+                       qpos=qpos[:i], diverged_at=diverged, meta=meta)
+
+
+def motion_metrics(t, y, target, *, after: float = 0.0, band: float = 0.02) -> dict:
+    """Settling time (2 % of the move), overshoot and residual vibration after ``after``."""
+    y = np.asarray(y)
+    move = abs(target - y[0])
+    ts = erls.settling_time(t, y, target, band=band, relative_to=move)
+    sel = t >= after
+    resid = float(np.max(np.abs(y[sel] - target))) if np.any(sel) else math.nan
+    return {"settling_time_s": ts, "residual_after_move_rad": resid,
+            "overshoot_rad": float(max(0.0, np.max((y - target) * np.sign(target - y[0]))))}
+
+
+# ---------------------------------------------------------------------------------------------
+# Linear analysis: zeros of τ → Φ on the physical arm (why computed torque on Φ fails)
+# ---------------------------------------------------------------------------------------------
+def linear_plant(model: mujoco.MjModel, hub_angle: float = 0.0):
+    """(A, B, C_phi, C_theta) of the MuJoCo arm linearised at its static equilibrium (torque input)."""
+    d = static_equilibrium(model, hub_angle)
+    hub_dof = model.jnt_dofadr[model.joint("hub").id]
+    d.ctrl[0] = d.qfrc_bias[hub_dof]
+    mujoco.mj_forward(model, d)
+    nv = model.nv
+    A = np.zeros((2 * nv, 2 * nv))
+    B = np.zeros((2 * nv, model.nu))
+    # continuous-time from finite differences of the dynamics (qacc)
+    eps = 1e-6
+
+    def qacc(qpos, qvel, ctrl):
+        dd = mujoco.MjData(model)
+        dd.qpos[:], dd.qvel[:], dd.ctrl[:] = qpos, qvel, ctrl
+        mujoco.mj_forward(model, dd)
+        return dd.qacc.copy()
+
+    q0, v0, u0 = d.qpos.copy(), d.qvel.copy(), d.ctrl.copy()
+    for i in range(nv):
+        dq = np.zeros(nv)
+        dq[i] = eps
+        qp, qm = q0.copy(), q0.copy()
+        mujoco.mj_integratePos(model, qp, dq, 1.0)
+        mujoco.mj_integratePos(model, qm, -dq, 1.0)
+        A[nv:, i] = (qacc(qp, v0, u0) - qacc(qm, v0, u0)) / (2 * eps)
+        vp, vm = v0.copy(), v0.copy()
+        vp[i] += eps
+        vm[i] -= eps
+        A[nv:, nv + i] = (qacc(q0, vp, u0) - qacc(q0, vm, u0)) / (2 * eps)
+    A[:nv, nv:] = np.eye(nv)
+    up, um = u0.copy(), u0.copy()
+    up[0] += 1.0
+    um[0] -= 1.0
+    B[nv:, 0] = (qacc(q0, v0, up) - qacc(q0, v0, um)) / 2.0
+    # output Φ = θ + V/L linearised numerically
+    def phi(qpos):
+        dd = mujoco.MjData(model)
+        dd.qpos[:] = qpos
+        mujoco.mj_forward(model, dd)
+        return tip_coordinates(model, dd)[4]
+    Cphi = np.zeros((1, 2 * nv))
+    for i in range(nv):
+        dq = np.zeros(nv)
+        dq[i] = eps
+        qp, qm = q0.copy(), q0.copy()
+        mujoco.mj_integratePos(model, qp, dq, 1.0)
+        mujoco.mj_integratePos(model, qm, -dq, 1.0)
+        Cphi[0, i] = (phi(qp) - phi(qm)) / (2 * eps)
+    Cth = np.zeros((1, 2 * nv))
+    Cth[0, hub_dof] = 1.0
+    return A, B, Cphi, Cth
+
+
+def transmission_zeros(A, B, C) -> np.ndarray:
+    """Invariant zeros of the SISO system (A, B, C, 0): generalized eigenvalues of the Rosenbrock pencil."""
+    from scipy.linalg import eigvals
+    n = A.shape[0]
+    Mp = np.block([[A, B], [C, np.zeros((1, 1))]])
+    Np = np.block([[np.eye(n), np.zeros((n, 1))], [np.zeros((1, n)), np.zeros((1, 1))]])
+    z = eigvals(Mp, Np)
+    return z[np.isfinite(z)]
+
+
+def erls_zeros(load_kg: float) -> np.ndarray:
+    """Zeros of τ → Φ of the thesis' ERLS model at rest: roots of B44 s² + Kn = 0."""
+    m = erls.ErlsModel(load_kg)
+    Mqq, Mqn, Mnq, Mnn, Kn, Fq, Fn = m.terms(0.0, 0.0, m.static_deflection(), 0.0)
+    B44 = Mnn - Mnq / m.c.L
+    return np.roots([B44, 0.0, Kn])
+
+
+# ---------------------------------------------------------------------------------------------
+# Experiments
+# ---------------------------------------------------------------------------------------------
+def _cmp(id_, figtab, quantity, unit, source_value, value, *, rtol=None, atol=None, errata=None, note=""):
+    return Comparison(id=f"{SYSTEM}.{id_}", source=SOURCE, figure_or_table=figtab, quantity=quantity, unit=unit,
+                      source_value=source_value, value=None if value is None else float(value), rtol=rtol,
+                      atol=atol, errata=errata, note=note)
+
+
+def _result(name, title, reproduces) -> ExperimentResult:
+    return ExperimentResult(experiment=f"{SYSTEM}.{name}", system=SYSTEM, title=title, reproduces=reproduces)
+
+
+def thesis_run(load, kv, kp, *, target=1.0, input="step", zeta=0.0, saturation=None, method="rk4", dt=None):
+    m = erls.ErlsModel(load, zeta=zeta)
+    return erls.simulate_thesis(m, target=target, kv=kv, kp=kp, input=input, saturation_mA=saturation,
+                                method=method, dt=dt)
+
+
+def _try_thesis(*a, **k):
+    try:
+        return thesis_run(*a, **k), None
+    except (FloatingPointError, ValueError, OverflowError) as exc:
+        return None, str(exc)
+
+
+TOL_TABLE5_NOLOAD = 1e-3   # the acceptance: Table 5 no-load row within 0.1 %
+TOL_PRINTED = 5e-3         # other printed values: 0.5 % (5 significant digits printed, model-form differences)
+
+
+@experiment(SYSTEM, "table5_noload", title="Table 5 no-load row: maximum required torque (thesis model)",
+            reproduces="Table 5 (no load), Figs 4.1, 4.9", source=S, quick=True, cost_s=3.0)
+def exp_table5_noload(ctx: ExperimentContext) -> ExperimentResult:
+    r = _result("table5_noload", "Maximum required torque, no load, 1 rad step", "Table 5 (no load)")
+    runs = {}
+    for (kv, kp), pub in zip(GAINS, TABLE5[0.0]):
+        run = thesis_run(0.0, kv, kp)
+        runs[kp] = run
+        tmax = float(np.max(np.abs(run.torque_req)))
+        r.add(_cmp(f"table5.0kg.kp{kp:g}", "Table 5", f"max required torque, 0 kg, Kp={kp:g}", "N·m", pub, tmax,
+                   rtol=TOL_TABLE5_NOLOAD, note="RK4 at the program's DELT = 0.006 s; the maximum is at t = 0"))
+    if ctx.plots:
+        fig, ax = new_figure(1, 2, figsize=(9, 3.4))
+        for i, (kp, run) in enumerate(runs.items()):
+            ax[0, 0].plot(run.t, run.phi, color=AXIS_COLORS[i], label=f"Kp={kp:g}")
+            ax[0, 1].plot(run.t, run.torque_req, color=AXIS_COLORS[i], label=f"Kp={kp:g}")
+        ax[0, 0].set(xlabel="t [s]", ylabel="Φ [rad]", title="total angle (cf. Fig. 4.1)")
+        ax[0, 1].set(xlabel="t [s]", ylabel="T_req [N·m]", title="required torque (cf. Fig. 4.9)")
+        ax[0, 0].legend()
+        r.figure(save(fig, Path(ctx.out_dir) / "flexible_table5_noload.png"),
+                 "Thesis model, no load, 1 rad step: total angle (Fig. 4.1) and required torque (Fig. 4.9)")
+    return r
+
+
+@experiment(SYSTEM, "thesis_tables", title="Tables 2-6 and ch. IV numbers with the thesis' model",
+            reproduces="Tables 2-6, Figs 4.1-4.26", source=S, cost_s=25.0)
+def exp_thesis_tables(ctx: ExperimentContext) -> ExperimentResult:
+    r = _result("thesis_tables", "Tables 2-6 and ch. IV with the thesis' ERLS model", "Tables 2-6, Figs 4.1-4.26")
+    c = erls.ProgramConstants()
+    # Table 2: initial angles (reconstructed formula, E002-04)
+    for load, pub in TABLE2.items():
+        ours = erls.table2_initial_deflection(load, c) / c.L
+        r.add(_cmp(f"table2.{load:g}kg", "Table 2", f"initial angle, {load:g} kg", "rad", pub, ours, rtol=5e-4,
+                   errata="E002-04" if load == 0.0 else None,
+                   note="5·ρAg/(48EI) + M_L g/(3EI) with L = 1, negative (down)"))
+    r.add(_cmp("xinit.POSO2", "App. B XINIT POSO(2)", "initial tip deflection, 2.1151 kg", "m",
+               PROGRAM.v("POSO2"), erls.table2_initial_deflection(2.1151, c), rtol=1e-4))
+    m2 = erls.ErlsModel(2.1151)
+    r.add(_cmp("xinit.ITORQ", "App. B XINIT ITORQ", "initial torque, 2.1151 kg", "N·m", PROGRAM.v("ITORQ"),
+               m2.gravity_torque(), rtol=1e-3, errata="E002-07",
+               note="the model's gravity torque at θ = 0 (ρA(L−½)g + (M_L L + M_x) g)"))
+    # Table 5 (all loads), Table 4 (ours: the OCR lost its numbers), settling times
+    tab4 = {}
+    for load in LOADS:
+        for (kv, kp), pub in zip(GAINS, TABLE5[load]):
+            run, err = _try_thesis(load, kv, kp)
+            run_fine, err_fine = _try_thesis(load, kv, kp, dt=0.001)
+            ours = None if run is None else float(np.max(np.abs(run.torque_req)))
+            t0 = erls.ErlsModel(load).required_torque(0, 0, erls.table2_initial_deflection(load), 0, 1.0, kv, kp)[0]
+            if load == 0.0:
+                errata = None
+            elif load == 2.115:
+                errata = "E002-08"
+            else:
+                errata = "E002-09"
+            r.add(_cmp(f"table5.{load:g}kg.kp{kp:g}", "Table 5", f"max required torque, {load:g} kg, Kp={kp:g}",
+                       "N·m", pub, ours, rtol=TOL_PRINTED if load else TOL_TABLE5_NOLOAD, errata=errata,
+                       note=(f"T_req(t=0) = {t0:.3f}; " + (err or "") + (f"; dt=1 ms: {err_fine}" if err_fine else
+                             f"; dt=1 ms: {np.max(np.abs(run_fine.torque_req)):.3f}"))))
+            src = run if run is not None else run_fine
+            if src is not None and load in (0.0, 2.115) or (src is not None and load == 4.233):
+                ts = erls.settling_time(src.t, src.phi, 1.0, relative_to=1.0)
+                tab4[f"{load:g}kg_kp{kp:g}"] = {"max_phi_dot": float(np.max(np.abs(src.phi_dot))),
+                                               "max_phi_ddot": float(np.max(np.abs(src.phi_ddot))),
+                                               "settling_2pct_s": ts,
+                                               "max_current_mA": float(np.max(np.abs(src.current)))}
+    r.metrics["table4_ours"] = tab4
+    # settling-time definition: 4/sqrt(Kp) = 4/(ζ ωn) with ζ = 1
+    for kp, pub in SETTLING_TEXT.items():
+        wn = math.sqrt(kp)
+        r.add(_cmp(f"settling.rule.kp{kp:g}", "ch. IV.A", f"settling time 4T, T = 1/sqrt(Kp), Kp={kp:g}", "s", pub,
+                   4.0 / wn, rtol=1e-12, note="the thesis' definition t_s = 4/(ζωn), ζ = 1"))
+        # the actual 2 % settling time of a critically damped loop from the no-load initial error
+        e0 = 1.0 - TABLE2[0.0] * -1
+        x = _critically_damped_settling(0.02 / e0) / wn
+        run = thesis_run(0.0, 2 * wn, kp, dt=0.001, method="rk4")
+        ideal = erls.simulate_thesis(erls.ErlsModel(0.0), kv=2 * wn, kp=kp, dt=0.001, method="rk4",
+                                     hydraulics=False)
+        ts_ideal = erls.settling_time(ideal.t, ideal.phi, 1.0, relative_to=1.0)
+        r.add(_cmp(f"settling.true.kp{kp:g}", "ch. IV.A", f"2 % settling time of Φ, 0 kg, Kp={kp:g}", "s", pub,
+                   ts_ideal, rtol=0.05, errata="E002-05",
+                   note=f"critically damped closed form {x:.3f} s; with the program's hydraulics "
+                        f"{erls.settling_time(run.t, run.phi, 1.0, relative_to=1.0):.3f} s"))
+    # Table 6: planned input, 4.233 kg, Kp = 16
+    for inp, pub in TABLE6.items():
+        run, err = _try_thesis(4.233, 8.0, 16.0, input=inp)
+        if run is None:
+            run, err2 = _try_thesis(4.233, 8.0, 16.0, input=inp, dt=0.001)
+        ours = None if run is None else float(np.max(np.abs(run.torque_req)))
+        r.add(_cmp(f"table6.{inp}", "Table 6", f"max required torque, {inp} input, 4.233 kg, Kp=16", "N·m", pub,
+                   ours, rtol=TOL_PRINTED, errata="E002-09", note=err or ""))
+    r.add(_cmp("table5_vs_table6", "Tables 5, 6", "Table 5 (4.233 kg, Kp=16) − Table 6 (step)", "N·m", 0.0,
+               TABLE5[4.233][2] - TABLE6["step"], atol=1e-9, errata="E002-09",
+               note="the same case printed twice with different values"))
+    # 2 Hz: the fundamental frequency
+    beam = Beam.from_params()
+    f_eb = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, 0.0, 0.0, 1)[0] / (2 * math.pi)
+    m0 = erls.ErlsModel(0.0)
+    f_erls_clamped = math.sqrt(m0.K0 / m0.Mnn) / (2 * math.pi)
+    Mqq, Mqn, _, Mnn, Kn, _, _ = m0.terms(0, 0, 0, 0)
+    f_erls_free = math.sqrt(Kn * Mqq / (Mqq * Mnn - Mqn ** 2)) / (2 * math.pi)
+    r.add(_cmp("fundamental.eb", "ch. IV.E", "no-load fundamental frequency, Euler-Bernoulli clamped-free", "Hz",
+               PROGRAM.v("F_DAMP"), f_eb, rtol=0.05, errata="E002-06"))
+    r.add(_cmp("fundamental.erls_clamped", "ch. IV.E", "no-load frequency of the program's model, hub clamped",
+               "Hz", PROGRAM.v("F_DAMP"), f_erls_clamped, rtol=0.05, errata="E002-06"))
+    r.metrics["frequencies_hz"] = {"eb_clamped": f_eb, "erls_clamped": f_erls_clamped,
+                                   "erls_hub_free_torque_off": f_erls_free}
+    # damping case (Figs 4.20-4.23) and saturation (Figs 4.24-4.26): our numbers
+    d0 = thesis_run(0.0, 2.0, 1.0)   # "position gain of 2": not in Table 3; Kp=1 (Kv=2) used, E002-10
+    d5 = thesis_run(0.0, 2.0, 1.0, zeta=0.5)
+    r.metrics["damping"] = {"zeta0_V_rms_after_0.5s": float(np.sqrt(np.mean(d0.V[d0.t > 0.5] ** 2))),
+                            "zeta05_V_rms_after_0.5s": float(np.sqrt(np.mean(d5.V[d5.t > 0.5] ** 2))),
+                            "zeta0_Tmax": float(np.max(np.abs(d0.torque_req))),
+                            "zeta05_Tmax": float(np.max(np.abs(d5.torque_req)))}
+    s_run, s_err = _try_thesis(4.233, 8.0, 16.0, saturation=15.0, dt=0.001)
+    r.metrics["saturation_4.233kg_kp16"] = {"error": s_err} if s_run is None else {
+        "phi_at_1s": float(np.interp(1.0, s_run.t, s_run.phi)),
+        "max_current_mA": float(np.max(np.abs(s_run.current)))}
+    r.notes.append("Table 4's numbers and Table 3's second row are lost in the OCR; ours are in metrics.")
+    if ctx.plots:
+        _plot_thesis_figs(ctx, r)
+    return r
+
+
+def _critically_damped_settling(eps: float) -> float:
+    """x = ωn·t with (1 + x)·e^(−x) = eps."""
+    from scipy.optimize import brentq
+    return brentq(lambda x: (1 + x) * math.exp(-x) - eps, 1e-6, 60.0)
+
+
+def _plot_thesis_figs(ctx, r):
+    fig, ax = new_figure(2, 2, figsize=(9, 6))
+    for i, load in enumerate((0.0, 2.115)):
+        for j, (kv, kp) in enumerate(GAINS):
+            run, _ = _try_thesis(load, kv, kp)
+            if run is None:
+                continue
+            ax[0, i].plot(run.t, run.phi, color=AXIS_COLORS[j], label=f"Kv={kv:g}, Kp={kp:g}")
+            ax[1, i].plot(run.t, run.current, color=AXIS_COLORS[j])
+        ax[0, i].set(title=f"{load:g} kg: total angle (Figs 4.1-4.2)", ylabel="Φ [rad]")
+        ax[1, i].set(title=f"{load:g} kg: required current (Figs 4.12-4.13)", ylabel="I [mA]", xlabel="t [s]")
+    ax[0, 0].legend()
+    r.figure(save(fig, Path(ctx.out_dir) / "flexible_thesis_responses.png"),
+             "Thesis model, 1 rad step: total angle and required current (cf. Figs 4.1-4.2, 4.12-4.13)")
+
+
+@experiment(SYSTEM, "beam_convergence", title="Physical arm: convergence of the rigid-segment chain vs "
+            "Euler-Bernoulli", reproduces="(cross-validation of the MuJoCo model)", source=S, cost_s=8.0)
+def exp_beam_convergence(ctx: ExperimentContext) -> ExperimentResult:
+    r = _result("beam_convergence", "Rigid-segment chain vs Euler-Bernoulli (hub clamped)", "—")
+    study = convergence_study()
+    r.metrics["convergence"] = study
+    for load in LOADS:
+        ref = study["reference"][f"{load:g}"]
+        ours = study["hencky"][f"{load:g}"][str(DEFAULT_N)]
+        for i in range(3):
+            r.add(_cmp(f"eb.freq{i + 1}.{load:g}kg", "Euler-Bernoulli (tip mass & rotary inertia)",
+                       f"clamped frequency {i + 1}, {load:g} kg, N={DEFAULT_N}", "Hz", ref["freq_hz"][i],
+                       ours["freq_hz"][i], rtol=0.01))
+        r.add(_cmp(f"eb.static.{load:g}kg", "Euler-Bernoulli", f"static tip deflection, {load:g} kg", "m",
+                   ref["static_m"], ours["static_m"], rtol=0.01))
+        r.crossval[f"max_rel_error_{load:g}kg_N{DEFAULT_N}"] = {
+            "max_error": max(abs(a / b - 1) for a, b in zip(ours["freq_hz"] + [ours["static_m"]],
+                                                            ref["freq_hz"] + [ref["static_m"]])),
+            "tolerance": 0.01, "unit": "relative"}
+    r.metrics["orders"] = study["orders"]
+    if ctx.plots:
+        fig, ax = new_figure(1, 1, figsize=(6, 4))
+        for layout, ls in (("hencky", "-"), ("naive", "--")):
+            for i, key in enumerate(("f1", "f2", "f3", "static")):
+                Ns = study["Ns"]
+                errs = [study["errors"][layout]["4.233"][key][str(N)] for N in Ns]
+                ax[0, 0].loglog(Ns, errs, ls, color=AXIS_COLORS[i], marker="o", ms=3, label=f"{layout} {key}")
+        ax[0, 0].set(xlabel="N segments", ylabel="relative error vs Euler-Bernoulli", title="4.233 kg payload")
+        ax[0, 0].legend(ncol=2)
+        r.figure(save(fig, Path(ctx.out_dir) / "flexible_convergence.png"),
+                 "Convergence of the rigid-segment chain: Hencky layout ~1/N², naive ~1/N")
+    return r
+
+
+def convergence_study(Ns=(2, 4, 8, 10, 16, 32), loads=LOADS) -> dict:
+    beam = Beam.from_params()
+    out = {"Ns": list(Ns), "reference": {}, "hencky": {}, "naive": {}, "errors": {"hencky": {}, "naive": {}},
+           "orders": {}}
+    for load in loads:
+        J = tip_inertia(load)
+        w = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load, J, 3)
+        st = eb.static_tip_deflection(beam.EI, beam.rhoA, beam.L, load, G_PHYS)
+        out["reference"][f"{load:g}"] = {"freq_hz": list(w / (2 * math.pi)), "static_m": st}
+        for layout in ("hencky", "naive"):
+            res, errs = {}, {"f1": {}, "f2": {}, "f3": {}, "static": {}}
+            for N in Ns:
+                m = physical_model(load, n_segments=N, layout=layout, from_file=False)
+                f = clamped_frequencies(m, 3) / (2 * math.pi)
+                f = np.concatenate([f, np.full(3 - len(f), np.nan)])
+                s = linear_static_deflection(m)
+                res[str(N)] = {"freq_hz": [float(x) for x in f], "static_m": s}
+                for i in range(3):
+                    errs[f"f{i + 1}"][str(N)] = float(abs(f[i] / (w[i] / (2 * math.pi)) - 1))
+                errs["static"][str(N)] = float(abs(s / st - 1))
+            out[layout][f"{load:g}"] = res
+            out["errors"][layout][f"{load:g}"] = errs
+            orders = {}
+            for key, e in errs.items():
+                N1, N2 = 16, 32
+                if e.get(str(N1)) and e.get(str(N2)) and e[str(N2)] > 0:
+                    orders[key] = math.log(e[str(N1)] / e[str(N2)]) / math.log(N2 / N1)
+            out["orders"][f"{layout}_{load:g}"] = orders
+    return out
+
+
+@experiment(SYSTEM, "hydraulic_step", title="Hydraulic actuator: locked-hub pressure step vs closed form",
+            reproduces="eqs 2.9-2.11 (cross-validation)", source=S, quick=True, cost_s=1.0)
+def exp_hydraulic_step(ctx: ExperimentContext) -> ExperimentResult:
+    r = _result("hydraulic_step", "Locked hub, current step 5 mA: P_L(t) vs closed form", "eqs 2.9-2.10")
+    err, P_end, P_inf = locked_step_error(5.0, 0.1)
+    r.crossval["locked_pressure_time"] = {"max_error": err, "tolerance": 1e-6, "unit": "s"}
+    r.metrics.update(P_end=P_end, P_inf=P_inf)
+    return r
+
+
+def locked_step_error(current_mA: float, duration: float, timestep: float = TIMESTEP):
+    """Max |t_sim − t_closed_form(P_sim)| of the locked-hub pressure response (MuJoCo + drive)."""
+    spec = build_spec(n_segments=2, gravity=False, timestep=timestep)
+    spec.joint("hub").range = [-1e-9, 1e-9]
+    model = spec.compile()
+    hp = hydraulic_params()
+    data = mujoco.MjData(model)
+    drive = HydraulicServoDrive(model, params=hp, saturate=True)
+    drive.reset(data, 0.0)
+    ts, Ps = [0.0], [0.0]
+    hub = model.jnt_dofadr[model.joint("hub").id]
+    for k in range(int(round(duration / timestep))):
+        data.qvel[hub] = 0.0            # the hub is locked: θ̇ = 0 exactly
+        drive.apply(data, current_mA)
+        mujoco.mj_step(model, data)
+        data.qpos[model.jnt_qposadr[model.joint("hub").id]] = 0.0
+        data.qvel[hub] = 0.0
+        ts.append(data.time)
+        Ps.append(drive.PL)
+    ts, Ps = np.array(ts), np.array(Ps)
+    P_inf = eb.locked_pressure_final(K=hp.K, I=current_mA, Ps=hp.Ps, Ctm=hp.Ctm)
+    sel = Ps < P_inf - 1e-3 * hp.Ps
+    tc = eb.locked_pressure_time(Ps[sel], K=hp.K, I=current_mA, Ps=hp.Ps, Ctm=hp.Ctm, Vt=hp.Vt, Be=hp.Be)
+    return float(np.max(np.abs(tc - ts[sel]))), float(Ps[-1]), P_inf
+
+
+@experiment(SYSTEM, "thesis_on_physical", title="The thesis controller on the physical MuJoCo arm",
+            reproduces="ch. III controller on the real arm (issue: stability)", source=S, cost_s=15.0)
+def exp_thesis_on_physical(ctx: ExperimentContext) -> ExperimentResult:
+    r = _result("thesis_on_physical", "Computed torque on Φ = θ + V/L on the physical arm", "ch. III")
+    stab = {}
+    for load in LOADS:
+        m = physical_model(load)
+        A, B, Cphi, Cth = linear_plant(m)
+        z = transmission_zeros(A, B, Cphi)
+        zr = np.sort(z.real)[::-1]
+        stab[f"{load:g}"] = {"max_real_zero_tau_to_phi": float(np.max(z.real)),
+                             "rhp_zeros": [complex(x) for x in z if x.real > 1e-6][:4],
+                             "erls_zeros": [complex(x) for x in erls_zeros(load)],
+                             "max_real_zero_tau_to_theta": float(np.max(transmission_zeros(A, B, Cth).real))}
+        run = run_physical(load, controller="thesis", kv=8.0, kp=16.0, duration=1.0 if ctx.quick else 3.0)
+        stab[f"{load:g}"]["simulation_diverged_at_s"] = run.diverged_at
+        stab[f"{load:g}"]["max_abs_V_m"] = float(np.nanmax(np.abs(run.V)))
+        del zr
+    r.metrics["stability"] = stab
+    r.notes.append("τ→Φ has a real right-half-plane zero on the physical arm (non-minimum phase): computed "
+                   "torque on Φ inverts it and leaves an unstable internal dynamics; the ERLS one-mode model's "
+                   "zeros are on the imaginary axis (B44 > 0), so the thesis saw no instability.")
+    return r
+
+
+@experiment(SYSTEM, "new_controller", title="Shaped collocated hub servo moves the physical tip 1 rad within "
+            "15 mA", reproduces="ch. V recommendation", source=S, cost_s=25.0)
+def exp_new_controller(ctx: ExperimentContext) -> ExperimentResult:
+    r = _result("new_controller", "ZV-shaped hub servo through the valve, all loads", "ch. V")
+    for load in LOADS:
+        run = run_physical(load, controller="shaped", target=1.0)
+        met = motion_metrics(run.t, run.phi, 1.0, after=run.meta["move_end"])
+        met.update(peak_current_mA=float(np.max(np.abs(run.current))), theta_star=run.meta["theta_star"],
+                   f1_hz=run.meta["omega1"] / (2 * math.pi), move_end_s=run.meta["move_end"],
+                   diverged_at=run.diverged_at)
+        unshaped = run_physical(load, controller="shaped", target=1.0, shaping=False)
+        met["residual_unshaped_rad"] = motion_metrics(unshaped.t, unshaped.phi, 1.0,
+                                                      after=unshaped.meta["move_end"])["residual_after_move_rad"]
+        r.metrics[f"{load:g}kg"] = met
+        r.add(_cmp(f"new.peak_current.{load:g}kg", "goal (issue 5)", f"peak current, {load:g} kg", "mA", [0.0, 15.0],
+                   met["peak_current_mA"]))
+        r.add(_cmp(f"new.residual.{load:g}kg", "goal (issue 5)", f"residual tip error after the move, {load:g} kg",
+                   "rad", [0.0, 0.02], met["residual_after_move_rad"]))
+        if ctx.plots:
+            fig, ax = new_figure(2, 1, figsize=(7, 5), sharex=True)
+            ax[0, 0].plot(run.t, run.phi, color=COLORS["motor"], label="tip Φ (shaped)")
+            ax[0, 0].plot(unshaped.t, unshaped.phi, color=COLORS["reference"], label="tip Φ (unshaped)")
+            ax[0, 0].plot(run.t, run.theta, color=COLORS["model"], label="hub θ")
+            ax[0, 0].set(ylabel="angle [rad]", title=f"physical arm, {load:g} kg")
+            ax[0, 0].legend()
+            ax[1, 0].plot(run.t, run.current, color=COLORS["command"])
+            ax[1, 0].set(xlabel="t [s]", ylabel="valve current [mA]")
+            r.figure(save(fig, Path(ctx.out_dir) / f"flexible_new_controller_{load:g}kg.png"),
+                     f"New controller on the MuJoCo arm, {load:g} kg payload")
+    return r
+
+
+# ---------------------------------------------------------------------------------------------
+# CLI
+# ---------------------------------------------------------------------------------------------
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--load", type=float, default=0.0, help="tip payload [kg] (thesis: 0, 2.115, 4.233)")
+    p.add_argument("--target", type=float, default=1.0, help="desired tip (total) angle [rad]")
+    p.add_argument("--gains", type=str, default="8,16", help="KV,KP of the thesis controller")
+    p.add_argument("--input", choices=("step", "planned"), default="step")
+    p.add_argument("--damping", type=float, default=0.0, help="small-motion damping ratio ζ (thesis model)")
+    p.add_argument("--model", choices=("thesis", "physical"), default="thesis")
+    p.add_argument("--controller", choices=("thesis", "shaped"), default="thesis")
+    p.add_argument("--saturate", action="store_true", help="limit the valve current to 15 mA")
+    p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--exaggerate", type=float, default=1.0, help="bending exaggeration of the video only")
+
+
+def _parse_gains(s: str):
+    try:
+        kv, kp = (float(x) for x in str(s).split(","))
+    except ValueError:
+        raise ParameterError("gains", s, "KV,KP (two numbers)") from None
+    kv = check_finite_number("KV", kv, lo=0.0, hi=1e3, lo_open=True)
+    kp = check_finite_number("KP", kp, lo=0.0, hi=1e4, lo_open=True)
+    return kv, kp
+
+
+def run(args: argparse.Namespace) -> dict:
+    load = check_finite_number("load", getattr(args, "load", 0.0), lo=0.0, hi=20.0)
+    target = check_finite_number("target", getattr(args, "target", 1.0), lo=-3.0, hi=3.0)
+    kv, kp = _parse_gains(getattr(args, "gains", "8,16"))
+    zeta = check_finite_number("damping", getattr(args, "damping", 0.0), lo=0.0, hi=5.0)
+    inp = getattr(args, "input", "step")
+    if inp not in ("step", "planned"):
+        raise ParameterError("input", inp, "'step' or 'planned'")
+    model = getattr(args, "model", "thesis")
+    controller = getattr(args, "controller", "thesis")
+    if model not in ("thesis", "physical"):
+        raise ParameterError("model", model, "'thesis' or 'physical'")
+    if controller not in ("thesis", "shaped"):
+        raise ParameterError("controller", controller, "'thesis' or 'shaped'")
+    sat = 15.0 if getattr(args, "saturate", False) else None
+    duration = getattr(args, "duration", None)
+    if duration is not None:
+        duration = check_finite_number("duration", duration, lo=1e-3, hi=30.0)
+    exag = check_finite_number("exaggerate", getattr(args, "exaggerate", 1.0), lo=0.0, hi=50.0)
+    params = {"load_kg": load, "target_rad": target, "kv": kv, "kp": kp, "input": inp, "damping": zeta,
+              "model": model, "controller": controller, "saturation_mA": sat}
+    units = {"angle": "rad", "torque": "N·m", "current": "mA", "time": "s", "deflection": "m"}
+    t0 = time.perf_counter()
+    if model == "thesis":
+        if controller != "thesis":
+            raise ParameterError("controller", controller, "'thesis' with --model thesis")
+        m = erls.ErlsModel(load, zeta=zeta)
+        try:
+            rr = erls.simulate_thesis(m, target=target, kv=kv, kp=kp, input=inp, saturation_mA=sat,
+                                      duration=duration or 5.0, method="rk4")
+            metrics = {"max_required_torque": float(np.max(np.abs(rr.torque_req))),
+                       "max_current": float(np.max(np.abs(rr.current))),
+                       "max_phi_dot": float(np.max(np.abs(rr.phi_dot))),
+                       "max_phi_ddot": float(np.max(np.abs(rr.phi_ddot))),
+                       "final_phi": float(rr.phi[-1]),
+                       "settling_time_2pct": erls.settling_time(rr.t, rr.phi, target,
+                                                                relative_to=abs(target - rr.phi[0])),
+                       "diverged": False}
+            tr = (rr.t, rr.phi, rr.torque_req, rr.current)
+        except (FloatingPointError, ValueError, OverflowError) as exc:
+            metrics = {"diverged": True, "error": str(exc)}
+            tr = None
+    else:
+        if zeta:
+            raise ParameterError("damping", zeta, "0 with --model physical (structural damping is built in)")
+        pr = run_physical(load, controller=controller, target=target, kv=kv, kp=kp, duration=duration,
+                          saturate=sat is not None or controller == "shaped", input=inp)
+        metrics = {"diverged_at": pr.diverged_at, "max_current": float(np.nanmax(np.abs(pr.current))),
+                   "max_torque": float(np.nanmax(np.abs(pr.torque))), "final_phi": float(pr.phi[-1])}
+        metrics.update(motion_metrics(pr.t, pr.phi, target, after=pr.meta.get("move_end", pr.t[-1])))
+        tr = (pr.t, pr.phi, pr.torque, pr.current)
+        if getattr(args, "video", None) and pr.diverged_at is None:
+            metrics["video"] = render_run(load, pr, args.video, exaggerate=exag)
+    metrics["wall_time_s"] = time.perf_counter() - t0
+    if getattr(args, "plots", None) and tr is not None:
+        fig, ax = new_figure(3, 1, figsize=(7, 6), sharex=True)
+        for a, y, lab in zip(ax[:, 0], tr[1:], ("Φ [rad]", "torque [N·m]", "current [mA]")):
+            a.plot(tr[0], y)
+            a.set(ylabel=lab)
+        ax[2, 0].set(xlabel="t [s]")
+        metrics["plot"] = str(save(fig, Path(args.plots) / f"flexible_{model}_{controller}_{load:g}kg.png"))
+    return {"system": SYSTEM, "params": params, "metrics": metrics, "units": units}
+
+
+def render_run(load, pr: PhysicalRun, path, *, exaggerate: float = 1.0) -> dict:
+    """Video of a physical run; flex joint angles multiplied by ``exaggerate`` (visual only)."""
+    from ..render import render_states
+    from ..models import compile_spec, load_spec
+    spec = set_payload(load_spec("flexible_link"), load)
+    model = compile_spec(spec)
+    q = pr.qpos.copy()
+    q[:, 1:] *= exaggerate
+    return render_states(model, pr.t, q, path, camera="side", label=f"{load:g} kg, bending x{exaggerate:g}")
+
+
+def summarize(out: dict) -> str:
+    m, p = out["metrics"], out["params"]
+    lines = [f"flexible link ({p['model']} model, {p['controller']} controller), load {p['load_kg']:g} kg, "
+             f"target {p['target_rad']:g} rad"]
+    for k, v in m.items():
+        lines.append(f"  {k}: {v:.6g}" if isinstance(v, float) else f"  {k}: {v}")
+    return "\n".join(lines)
+
+
+register_system(System(name=SYSTEM, title="Single flexible link on an electrohydraulic actuator (ERLS)",
+                       source=SOURCE, add_run_arguments=add_run_arguments, run=run, summarize=summarize))
