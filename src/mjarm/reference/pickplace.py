@@ -201,8 +201,8 @@ class Trajectory:
 
     Within a cycle q_d(t) = Σ_k c_k t^k (k = 0..9, eqs. 61-63); ``t`` is taken modulo 5 s, so
     several cycles repeat it (section 8: "iterate the same equations for the required number of
-    cycles").  Position and velocity are continuous across cycles; acceleration is not (the source's
-    conditions do not constrain it), see errata E001-08.
+    cycles").  The closure's conditions are symmetric about t = 2.5 s, so q(t) = q(5 − t) and q, q̇, q̈ are
+    continuous from cycle to cycle (errata E001-08).
     """
 
     def __init__(self, coef: np.ndarray | None = None, *, period: float = PERIOD):

@@ -1,0 +1,111 @@
+"""Closed-loop predictions on the MuJoCo model, and the CLI contract."""
+import argparse
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from mjarm.errors import ParameterError
+from mjarm.reference.pickplace_dynamics import ADAPTIVE, ArmDynamics
+from mjarm.registry import EXPERIMENTS, SYSTEMS
+from mjarm.systems import pickplace as pp
+
+
+def _ct_error(h):
+    rn = pp.run("ct", law="textbook", cycles=1, timestep=h, record_every=1)
+    kp, kd = pp.GAINS.si("Kp_ct"), pp.GAINS.si("Kd_ct")
+    A = np.array([[0, 1], [-kp, -kd]])
+    err = 0.0
+    for j in range(3):
+        x0 = np.array([pp.E0_CT[0][j], pp.E0_CT[1][j]])
+        pred = np.array([(expm(A * t) @ x0)[0] for t in rn.t[::10]])
+        err = max(err, float(np.max(np.abs(pred - rn.e[::10, j]))))
+    return err
+
+
+def test_textbook_computed_torque_linearises_exactly():
+    # exact model: q̃̈ + Kd q̃̇ + Kp q̃ = 0 per joint; the only error is the zero-order hold of τ over one step,
+    # first order in h: so the error at h = 1 ms is small against the 1 rad initial error and halves with h
+    e1 = _ct_error(1e-3)
+    e2 = _ct_error(5e-4)
+    assert e1 < 2e-3
+    assert e2 < 0.6 * e1
+
+
+def _lyapunov(rn, dyn, lam, gam=None):
+    S = rn.ed + lam * rn.e
+    V = np.array([0.5 * s @ dyn.M(q) @ s for s, q in zip(S, rn.q)])
+    if gam is not None:
+        true = np.array([dyn.params[n] for n in ADAPTIVE])
+        V = V + 0.5 * np.sum(gam * (rn.a_hat - true) ** 2, axis=1)
+    return S, V
+
+
+def test_slotine_li_energy_decreases_at_rate_kd_s2():
+    dyn = ArmDynamics(pp.dynamics_params())
+    rn = pp.run("mct", cycles=1, record_every=1)
+    lam, kd = pp.GAINS.si("lambda_mct"), pp.GAINS.si("Kd_mct")
+    S, V = _lyapunov(rn, dyn, lam)
+    # V = ½ SᵀMS, dV/dt = −Kd SᵀS (uses Ṁ − 2C skew): never increases ...
+    assert np.all(np.diff(V) <= 1e-9 * V[0])
+    # ... and its rate matches −Kd|S|² to the accuracy of a sampled derivative with ZOH (10 %)
+    rate = np.gradient(V, rn.t)
+    pred = -kd * np.sum(S ** 2, axis=1)
+    assert np.max(np.abs(rate - pred)) < 0.1 * np.max(np.abs(pred))
+
+
+def test_adaptive_lyapunov_function_decreases():
+    dyn = ArmDynamics(pp.dynamics_params())
+    rn = pp.run("adaptive", cycles=1, record_every=1)
+    gam = np.array([pp.GAINS.si(f"gamma{k}") for k in range(1, 5)])
+    S, V = _lyapunov(rn, dyn, pp.GAINS.si("lambda_ad"), gam)
+    # V = ½SᵀMS + ½ãᵀΓã with dâ/dt = −Γ⁻¹YᵀS gives dV/dt = −Kd SᵀS: the integral law is the right one
+    assert np.all(np.diff(V) <= 1e-9 * V[0])
+
+
+def test_printed_pd_converges_only_to_the_potential_minimum():
+    dyn = ArmDynamics(pp.dynamics_params())
+    # G(q*) = 0 at q* (both links hanging): the only point eq. 66 can hold without gravity compensation
+    np.testing.assert_allclose(dyn.G(pp.Q_STAR), 0, atol=1e-12)
+    # at the pick pose, eq. 66 would need a steady error Kp⁻¹ G of tens of radians on joint 2
+    assert abs(dyn.G(pp.ref.Q_START)[1]) / pp.GAINS.si("Kp_pd") > 10
+
+
+def test_convergence_time_definition():
+    t = np.linspace(0, 10, 101)
+    e = np.exp(-t)[:, None] * np.array([[1.0, 0.5]])
+    assert pp.convergence_time(t, e, 0.01) == pytest.approx(t[np.flatnonzero(np.exp(-t) > 0.01)[-1] + 1])
+    assert pp.convergence_time(t, np.ones((101, 1)), 0.01) == math.inf
+    assert pp.convergence_time(t, np.zeros((101, 1)), 0.01) == 0.0
+
+
+def _args(**kw):
+    parser = argparse.ArgumentParser()
+    pp.add_run_arguments(parser)
+    argv = []
+    for k, v in kw.items():
+        argv += [f"--{k}"] if v is True else [f"--{k}", str(v)]
+    return parser.parse_args(argv)
+
+
+def test_cli_run_contract():
+    assert "pickplace" in SYSTEMS
+    out = SYSTEMS["pickplace"].run(_args(controller="mct", cycles=1, payload=40))
+    assert set(out) >= {"system", "params", "metrics", "units"}
+    assert out["system"] == "pickplace" and out["params"]["payload_plant_kg"] == 40.0
+    assert "t_conv_pos_s" in out["units"]
+    assert "controller mct" in SYSTEMS["pickplace"].summarize(out)
+
+
+@pytest.mark.parametrize("kw", [dict(controller="lqr"), dict(payload=-1), dict(payload="nan"), dict(cycles=0),
+                                dict(cycles=2.5), dict(cycles=1000), dict(law="magic")])
+def test_cli_bad_values_raise_parameter_error(kw):
+    with pytest.raises(ParameterError):
+        pp.run_cli(_args(**kw))
+
+
+def test_experiments_registered_with_one_quick():
+    mine = [e for e in EXPERIMENTS.values() if e.system == "pickplace"]
+    assert len(mine) >= 6
+    assert any(e.quick for e in mine)
