@@ -629,7 +629,8 @@ def transmission_zeros(A, B, C) -> np.ndarray:
     Mp = np.block([[A, B], [C, np.zeros((1, 1))]])
     Np = np.block([[np.eye(n), np.zeros((n, 1))], [np.zeros((1, n)), np.zeros((1, 1))]])
     z = eigvals(Mp, Np)
-    return z[np.isfinite(z)]
+    # the pencil's infinite eigenvalues come out as huge finite numbers in floating point
+    return z[np.isfinite(z) & (np.abs(z) < 1e6)]
 
 
 def erls_zeros(load_kg: float) -> np.ndarray:
@@ -747,7 +748,7 @@ def exp_thesis_tables(ctx: ExperimentContext) -> ExperimentResult:
         x = _critically_damped_settling(0.02 / e0) / wn
         run = thesis_run(0.0, 2 * wn, kp, dt=0.001, method="rk4")
         ideal = erls.simulate_thesis(erls.ErlsModel(0.0), kv=2 * wn, kp=kp, dt=0.001, method="rk4",
-                                     hydraulics=False)
+                                     hydraulics=False, duration=10.0)
         ts_ideal = erls.settling_time(ideal.t, ideal.phi, 1.0, relative_to=1.0)
         r.add(_cmp(f"settling.true.kp{kp:g}", "ch. IV.A", f"2 % settling time of Φ, 0 kg, Kp={kp:g}", "s", pub,
                    ts_ideal, rtol=0.05, errata="E002-05",
@@ -780,14 +781,27 @@ def exp_thesis_tables(ctx: ExperimentContext) -> ExperimentResult:
     # damping case (Figs 4.20-4.23) and saturation (Figs 4.24-4.26): our numbers
     d0 = thesis_run(0.0, 2.0, 1.0)   # "position gain of 2": not in Table 3; Kp=1 (Kv=2) used, E002-10
     d5 = thesis_run(0.0, 2.0, 1.0, zeta=0.5)
-    r.metrics["damping"] = {"zeta0_V_rms_after_0.5s": float(np.sqrt(np.mean(d0.V[d0.t > 0.5] ** 2))),
-                            "zeta05_V_rms_after_0.5s": float(np.sqrt(np.mean(d5.V[d5.t > 0.5] ** 2))),
+    r.metrics["damping"] = {"zeta0_V_std_after_0.5s": float(np.std(d0.V[d0.t > 0.5])),
+                            "zeta05_V_std_after_0.5s": float(np.std(d5.V[d5.t > 0.5])),
+                            "zeta0_Vdot_std_after_0.5s": float(np.std(d0.V_dot[d0.t > 0.5])),
+                            "zeta05_Vdot_std_after_0.5s": float(np.std(d5.V_dot[d5.t > 0.5])),
                             "zeta0_Tmax": float(np.max(np.abs(d0.torque_req))),
                             "zeta05_Tmax": float(np.max(np.abs(d5.torque_req)))}
     s_run, s_err = _try_thesis(4.233, 8.0, 16.0, saturation=15.0, dt=0.001)
     r.metrics["saturation_4.233kg_kp16"] = {"error": s_err} if s_run is None else {
         "phi_at_1s": float(np.interp(1.0, s_run.t, s_run.phi)),
         "max_current_mA": float(np.max(np.abs(s_run.current)))}
+    # 4.233 kg from the model's own static equilibrium instead of Table 2's deflection (E002-09)
+    eq = {}
+    m4 = erls.ErlsModel(4.233)
+    for (kv, kp) in GAINS:
+        try:
+            rr = erls.simulate_thesis(m4, kv=kv, kp=kp, method="rk4", V0=m4.static_deflection())
+            eq[f"kp{kp:g}"] = float(np.max(np.abs(rr.torque_req)))
+        except (FloatingPointError, ValueError, OverflowError) as exc:
+            eq[f"kp{kp:g}"] = str(exc)
+    r.metrics["table5_4.233kg_from_model_equilibrium"] = eq
+    r.metrics["model_static_deflection_m"] = {f"{ld:g}": erls.ErlsModel(ld).static_deflection() for ld in LOADS}
     r.notes.append("Table 4's numbers and Table 3's second row are lost in the OCR; ours are in metrics.")
     if ctx.plots:
         _plot_thesis_figs(ctx, r)
@@ -931,10 +945,16 @@ def exp_thesis_on_physical(ctx: ExperimentContext) -> ExperimentResult:
                              "rhp_zeros": [complex(x) for x in z if x.real > 1e-6][:4],
                              "erls_zeros": [complex(x) for x in erls_zeros(load)],
                              "max_real_zero_tau_to_theta": float(np.max(transmission_zeros(A, B, Cth).real))}
-        run = run_physical(load, controller="thesis", kv=8.0, kp=16.0, duration=1.0 if ctx.quick else 3.0)
+        run = run_physical(load, controller="thesis", kv=8.0, kp=16.0, duration=3.0, saturate=False)
         stab[f"{load:g}"]["simulation_diverged_at_s"] = run.diverged_at
         stab[f"{load:g}"]["max_abs_V_m"] = float(np.nanmax(np.abs(run.V)))
-        del zr
+        stab[f"{load:g}"]["final_phi_rad"] = float(run.phi[-1])
+        stab[f"{load:g}"]["least_stable_zeros"] = [complex(x) for x in zr[:0]] or [complex(x) for x in
+                                                   sorted(z, key=lambda x: -x.real)[:3]]
+        r.add(_cmp(f"physical.thesis.rhp_zero.{load:g}kg", "ch. III on the physical arm",
+                   f"largest real part of the zeros of τ→Φ, {load:g} kg", "1/s", [-math.inf, 0.0],
+                   float(np.max(z.real)), errata="E002-11",
+                   note="a right-half-plane zero: computed torque on Φ leaves unstable internal dynamics"))
     r.metrics["stability"] = stab
     r.notes.append("τ→Φ has a real right-half-plane zero on the physical arm (non-minimum phase): computed "
                    "torque on Φ inverts it and leaves an unstable internal dynamics; the ERLS one-mode model's "

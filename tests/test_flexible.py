@@ -1,0 +1,290 @@
+"""Physics tests of the seed-002 flexible link: the thesis' ERLS program and the physical MuJoCo arm.
+
+Tolerances are named and justified where they are defined.  Source values carry their citation.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjarm.errors import ParameterError
+from mjarm.reference import flexible_beam as eb
+from mjarm.reference import flexible_erls as erls
+from mjarm.systems import flexible as fx
+
+# printed constants carry 9-10 significant digits: a recomputation agrees to ~1e-9 relative
+PRINTED_DIGITS_RTOL = 2e-8
+# the printed shape constants make ψ(0) = 1 only to their own rounding (C1·A1 products, ~1e-10)
+SHAPE_BC_ATOL = 1e-8
+# exact arithmetic identities evaluated in double precision
+ROUNDOFF = 1e-11
+
+
+# ---------------------------------------------------------------------------------------------
+# The program's shape function (App. B COMMON /FCDATA/, ch. II.C eqs 2.7-2.8)
+# ---------------------------------------------------------------------------------------------
+def test_shape_constants_recomputed_from_eq_2_8():
+    """C1, C2, A1P, A2P, BETA1, BETA2 follow from β₁L, β₂L of eq. 2.8 and L = 0.9985 m."""
+    printed = erls.ShapeFunction()
+    ours = erls.ShapeFunction.from_modes(0.9985)
+    for name in ("C1", "C2", "A1", "A2", "b1", "b2"):
+        assert getattr(ours, name) == pytest.approx(getattr(printed, name), rel=PRINTED_DIGITS_RTOL), name
+
+
+def test_shape_function_boundary_conditions():
+    """ψ is clamped at the hub (x = −L) and, at the tip, has ψ = 1, ψ' = 0 (zero slope!), ψ'' = ψ''' = 0."""
+    sf, L = erls.ShapeFunction(), 0.9985
+    assert sf.psi(-L) == pytest.approx(0.0, abs=SHAPE_BC_ATOL)
+    assert sf.psi(-L, 1) == pytest.approx(0.0, abs=SHAPE_BC_ATOL * 10)
+    assert sf.psi(0.0) == pytest.approx(1.0, abs=SHAPE_BC_ATOL)
+    assert sf.psi(0.0, 1) == pytest.approx(0.0, abs=SHAPE_BC_ATOL)   # not the clamped-free mode's slope
+    assert sf.psi(0.0, 2) == pytest.approx(0.0, abs=ROUNDOFF)
+    assert sf.psi(0.0, 3) == pytest.approx(0.0, abs=ROUNDOFF)
+    # the clamped-free first mode normalised to a unit tip displacement has tip slope 1.3765/L
+    b1L = 1.875104069
+    s1 = (math.cosh(b1L) + math.cos(b1L)) / (math.sinh(b1L) + math.sin(b1L))
+    phi = lambda x: math.cosh(b1L * x) - math.cos(b1L * x) - s1 * (math.sinh(b1L * x) - math.sin(b1L * x))  # noqa
+    dphi = lambda x: b1L * (math.sinh(b1L * x) + math.sin(b1L * x) - s1 * (math.cosh(b1L * x) - math.cos(b1L * x)))  # noqa
+    assert dphi(1.0) / phi(1.0) == pytest.approx(1.3765, rel=1e-4)
+
+
+def test_dqg4_exact_for_degree_seven():
+    """IMSL DQG4 (4-point Gauss) integrates x⁷ − 3x⁴ + 2 exactly."""
+    f = lambda x: x ** 7 - 3 * x ** 4 + 2  # noqa: E731
+    a, b = -0.9985, 0.0
+    exact = (b ** 8 - a ** 8) / 8 - 3 * (b ** 5 - a ** 5) / 5 + 2 * (b - a)
+    assert erls.dqg4(f, a, b) == pytest.approx(exact, rel=1e-14)
+
+
+def test_program_stiffness_is_twice_the_euler_bernoulli_frequency():
+    """E002-06: with the zero-tip-slope shape, the clamped no-load frequency sqrt(Kn/Mnn) is
+    4.52 Hz, about twice Euler-Bernoulli's 2.29 Hz (EB first clamped-free mode)."""
+    m = erls.ErlsModel(0.0)
+    f_erls = math.sqrt(m.K0 / m.Mnn) / (2 * math.pi)
+    beam = fx.Beam.from_params()
+    f_eb = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, 0, 0, 1)[0] / (2 * math.pi)
+    assert f_eb == pytest.approx(2.2947, rel=1e-3)
+    assert 1.9 < f_erls / f_eb < 2.0
+
+
+# ---------------------------------------------------------------------------------------------
+# The thesis' controller and model
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("load", [0.0, 2.115, 4.233])
+def test_computed_torque_gives_the_commanded_total_acceleration(load):
+    """With T = T_req applied exactly (eq. 3.11), Φ̈ = K_p(Φ_d − Φ) − K_v Φ̇ at any state."""
+    m = erls.ErlsModel(load, zeta=0.3)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        th, thd, V, Vd = rng.uniform(-1, 1), rng.uniform(-2, 2), rng.uniform(-0.2, 0.2), rng.uniform(-1, 1)
+        T = m.required_torque(th, thd, V, Vd, 1.0, 4.0, 4.0)[0]
+        thdd, Vdd = m.accelerations(th, thd, V, Vd, T)
+        phi, phid = th + V / m.c.L, thd + Vd / m.c.L
+        want = 4.0 * (1.0 - phi) - 4.0 * phid
+        assert thdd + Vdd / m.c.L == pytest.approx(want, abs=1e-9 * max(1.0, abs(T)))
+
+
+def test_ideal_actuator_total_angle_is_the_critically_damped_response():
+    """Closed form: e(t) = e₀ (1 + ωt) e^(−ωt) for Kv = 2ω, Kp = ω² (ideal torque, no hydraulics).
+    RK4 at 1 ms on a 1 rad/s loop: truncation ~1e-13; the loop is exactly linear in Φ."""
+    run = erls.simulate_thesis(erls.ErlsModel(2.115), kv=2.0, kp=1.0, dt=0.001, method="rk4", hydraulics=False,
+                               duration=3.0)
+    e0 = 1.0 - run.phi[0]
+    closed = 1.0 - e0 * (1 + run.t) * np.exp(-run.t)
+    assert np.max(np.abs(run.phi - closed)) < 1e-9
+
+
+# seed 002, Table 5 (no load): 82.559, 84.041, 89.969 N·m; acceptance: within 0.1 %
+@pytest.mark.parametrize("gains,published", [((2.0, 1.0), 82.559), ((4.0, 4.0), 84.041), ((8.0, 16.0), 89.969)])
+def test_table5_no_load_row(gains, published):
+    run = erls.simulate_thesis(erls.ErlsModel(0.0), kv=gains[0], kp=gains[1], method="rk4")
+    assert np.max(np.abs(run.torque_req)) == pytest.approx(published, rel=1e-3)
+
+
+# seed 002, Table 2 (rad) and App. B XINIT POSO(2) = −0.146064149 m; 5 printed digits → 5e-4
+@pytest.mark.parametrize("load,published", [(2.115, -0.14628), (4.233, -0.23155)])
+def test_table2_initial_angles_reconstructed(load, published):
+    assert erls.table2_initial_deflection(load) / 0.9985 == pytest.approx(published, rel=5e-4)
+
+
+def test_table2_no_load_magnitude_and_poso2():
+    assert abs(erls.table2_initial_deflection(0.0) / 0.9985) == pytest.approx(0.06111, rel=5e-4)
+    assert erls.table2_initial_deflection(2.1151) == pytest.approx(-0.146064149, rel=1e-4)
+
+
+def test_inverse_hydraulics_is_the_one_step_inverse_up_to_its_sqrt_mismatch():
+    """REC (3.13) sizes the current with sqrt|P_s − P_Lr| while the valve (2.9) passes
+    K·I·sqrt(P_s − P_L): one explicit Euler step of DELT then lands at exactly
+    P_Lr + DELT·a·[Q_r (r − 1) + C_tm (P_Lr − P_L)], r = sqrt((P_s − P_L)/(P_s − P_Lr)) —
+    the overdrive behind E002-05 (here +8 % of the pressure step)."""
+    m = erls.ErlsModel(0.0)
+    c = m.c
+    PL, thd, T = 5e5, 0.3, 60.0
+    I = m.required_current(T, PL, thd)
+    P1 = PL + c.DELT * m.pressure_rate(I, PL, thd)
+    PLr = T / (c.TE * c.DM)
+    Qr = c.DM * thd + c.CTM * PLr + c.VT * (PLr - PL) / (4 * c.BE * c.DELT)
+    r = math.sqrt((c.PS - PL) / (c.PS - PLr))
+    a = 4 * c.BE / c.VT
+    expected = PLr + c.DELT * a * (Qr * (r - 1) + c.CTM * (PLr - PL))
+    assert P1 == pytest.approx(expected, rel=ROUNDOFF)
+    assert (P1 - PLr) / (PLr - PL) == pytest.approx(0.0826, abs=5e-4)
+
+
+# ---------------------------------------------------------------------------------------------
+# Euler-Bernoulli reference
+# ---------------------------------------------------------------------------------------------
+def test_frequency_equation_reduces_to_eq_2_8():
+    """M = J = 0: 1 + cos λ cosh λ = 0 → λ₁, λ₂ of eq. 2.8 (1.875104069, 4.694091133)."""
+    lam = eb.clamped_tip_mass_lambdas(0.0, 0.0, 3)
+    assert lam[0] == pytest.approx(1.875104069, rel=1e-9)
+    assert lam[1] == pytest.approx(4.694091133, rel=1e-9)
+    assert lam[2] == pytest.approx(7.854757438, rel=1e-9)
+
+
+def test_tip_mass_limit_matches_the_spring_mass_estimate():
+    """Heavy tip mass, J = 0: ω₁ → sqrt(3EI/L³ / (M + 0.2357 ρAL)) (Rayleigh; exact within 0.1 % at μ = 20)."""
+    EI, rhoA, L = 81.3, 4.86, 1.0
+    M = 20 * rhoA * L
+    w = eb.clamped_tip_mass_frequencies(EI, rhoA, L, M, 0.0, 1)[0]
+    assert w == pytest.approx(math.sqrt(3 * EI / L ** 3 / (M + 0.2357 * rhoA * L)), rel=1e-3)
+
+
+# ---------------------------------------------------------------------------------------------
+# The physical MuJoCo arm
+# ---------------------------------------------------------------------------------------------
+EB_RTOL = 0.01   # the issue's acceptance: first three frequencies and static deflection within 1 %
+
+
+@pytest.mark.parametrize("load", [0.0, 2.115, 4.233])
+def test_physical_arm_matches_euler_bernoulli(load):
+    beam = fx.Beam.from_params()
+    m = fx.physical_model(load)
+    w_ref = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load, fx.tip_inertia(load), 3)
+    np.testing.assert_allclose(fx.clamped_frequencies(m, 3), w_ref, rtol=EB_RTOL)
+    assert fx.linear_static_deflection(m) == pytest.approx(
+        eb.static_tip_deflection(beam.EI, beam.rhoA, beam.L, load, fx.G_PHYS), rel=EB_RTOL)
+
+
+def test_convergence_orders_hencky_two_naive_one():
+    """Errors fall as N^-p: Hencky bar chain p ≈ 2, naive hinge layout p ≈ 1 (fit 16 → 32)."""
+    st = fx.convergence_study(Ns=(16, 32), loads=(2.115,))
+    for key in ("f1", "f2", "f3", "static"):
+        assert 1.9 < st["orders"]["hencky_2.115"][key] < 2.1, key
+        assert 0.85 < st["orders"]["naive_2.115"][key] < 1.1, key
+
+
+def test_payload_spec_edit_reads_back():
+    m = fx.physical_model(4.233)
+    tip = m.body("tip").id
+    assert m.body_mass[tip] == pytest.approx(4.233, rel=1e-12)
+    # about the hinge axis y; the XML stores the box size with 6 significant digits
+    assert m.body_inertia[tip][1] == pytest.approx(fx.tip_inertia(4.233), rel=1e-5)
+    assert m.body_mass[m.body("hub").id] == pytest.approx(9.00011451, rel=1e-12)
+    assert m.body_inertia[m.body("hub").id][2] == pytest.approx(2 * 0.02746713, rel=1e-6)  # cylinder axis
+
+
+def test_model_file_is_the_builder_output():
+    """models/flexible_link/flexible_link.xml == build_spec() (same masses and stiffnesses)."""
+    from mjarm.models import load_spec
+    a = load_spec("flexible_link").compile()
+    b = fx.build_spec().compile()
+    assert a.nq == b.nq == fx.DEFAULT_N + 1
+    np.testing.assert_allclose(a.body_mass, b.body_mass, rtol=1e-5)      # the XML keeps 6 digits
+    np.testing.assert_allclose(a.jnt_stiffness, b.jnt_stiffness, rtol=1e-5)
+
+
+def test_model_invariants_named_camera_keyframe_no_warnings():
+    from mjarm.models import load_spec
+    spec = load_spec("flexible_link")
+    m = spec.compile()
+    for objtype, n in ((mujoco.mjtObj.mjOBJ_BODY, m.nbody), (mujoco.mjtObj.mjOBJ_JOINT, m.njnt),
+                       (mujoco.mjtObj.mjOBJ_GEOM, m.ngeom), (mujoco.mjtObj.mjOBJ_SITE, m.nsite),
+                       (mujoco.mjtObj.mjOBJ_ACTUATOR, m.nu), (mujoco.mjtObj.mjOBJ_SENSOR, m.nsensor)):
+        for i in range(1 if objtype == mujoco.mjtObj.mjOBJ_BODY else 0, n):
+            assert mujoco.mj_id2name(m, objtype, i), (objtype, i)
+    assert m.camera("side").id >= 0
+    assert m.key("home").id >= 0
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    drive = fx.HydraulicServoDrive(m, params=fx.hydraulic_params())
+    drive.reset(d, 0.0)
+    rng = np.random.default_rng(0)
+    for k in range(2000):
+        if k % 50 == 0:
+            I = rng.uniform(-15, 15)
+        drive.apply(d, I)
+        mujoco.mj_step(m, d)
+    assert all(d.warning[w].number == 0 for w in range(len(d.warning)))
+    assert np.all(np.isfinite(d.qpos))
+
+
+def test_tip_coordinates_of_a_rigid_rotation():
+    """Straight beam rotated by θ: V = 0, Φ = θ, tip at L·(cos θ, sin θ)."""
+    m = fx.physical_model(0.0)
+    d = mujoco.MjData(m)
+    d.qpos[0] = 0.7
+    d.qvel[0] = 0.3
+    mujoco.mj_forward(m, d)
+    th, thd, V, Vd, phi = fx.tip_coordinates(m, d)
+    assert (th, thd, phi) == pytest.approx((0.7, 0.3, 0.7), abs=1e-12)
+    assert abs(V) < 1e-12 and abs(Vd) < 1e-12
+
+
+# ---------------------------------------------------------------------------------------------
+# Thesis controller on the physical arm: internal dynamics
+# ---------------------------------------------------------------------------------------------
+def test_tau_to_phi_is_non_minimum_phase_on_the_physical_arm():
+    """The physical arm's τ → Φ = θ + V/L has a right-half-plane zero (E002-11); τ → θ has none;
+    the ERLS one-mode model's zeros lie on the imaginary axis (B44 > 0)."""
+    m = fx.physical_model(0.0)
+    A, B, Cphi, Cth = fx.linear_plant(m)
+    assert np.max(fx.transmission_zeros(A, B, Cphi).real) > 10.0           # 1/s, far from round-off
+    assert np.max(fx.transmission_zeros(A, B, Cth).real) < 0.0
+    z = fx.erls_zeros(0.0)
+    assert np.max(np.abs(z.real)) < 1e-9 * np.max(np.abs(z))
+
+
+# ---------------------------------------------------------------------------------------------
+# CLI
+# ---------------------------------------------------------------------------------------------
+def _args(**kw):
+    p = argparse.ArgumentParser()
+    fx.add_run_arguments(p)
+    ns = p.parse_args([])
+    for k, v in kw.items():
+        setattr(ns, k, v)
+    return ns
+
+
+def test_cli_run_returns_the_contract():
+    out = fx.run(_args(load=0.0, gains="2,1"))
+    assert set(out) == {"system", "params", "metrics", "units"}
+    assert out["metrics"]["max_required_torque"] == pytest.approx(82.559, rel=1e-3)   # Table 5
+    assert "flexible" in fx.summarize(out)
+
+
+@pytest.mark.parametrize("kw", [dict(load=-1.0), dict(gains="2"), dict(gains="a,b"), dict(target=float("nan")),
+                                dict(damping=-0.1), dict(model="rigid"), dict(controller="lqr"),
+                                dict(input="ramp"), dict(model="thesis", controller="shaped")])
+def test_cli_bad_values_raise_parameter_error(kw):
+    with pytest.raises(ParameterError):
+        fx.run(_args(**kw))
+
+
+# ---------------------------------------------------------------------------------------------
+# Slow: the new controller's goals on the physical arm
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("load", [0.0, 2.115, 4.233])
+def test_new_controller_moves_the_tip_within_15_mA(load):
+    run = fx.run_physical(load, controller="shaped", target=1.0)
+    assert run.diverged_at is None
+    assert np.max(np.abs(run.current)) <= 15.0 + 1e-12
+    met = fx.motion_metrics(run.t, run.phi, 1.0, after=run.meta["move_end"])
+    assert met["residual_after_move_rad"] < 0.02          # goal: little residual vibration (≤ 2 % of the move)
+    assert met["settling_time_s"] < run.t[-1]
