@@ -184,7 +184,7 @@ def test_payload_spec_edit_reads_back():
     assert m.body_mass[tip] == pytest.approx(4.233, rel=1e-12)
     # about the hinge axis y; the XML stores the box size with 6 significant digits
     assert m.body_inertia[tip][1] == pytest.approx(fx.tip_inertia(4.233), rel=1e-5)
-    assert m.body_mass[m.body("hub").id] == pytest.approx(9.00011451, rel=1e-12)
+    assert m.body_mass[m.body("hub").id] == pytest.approx(9.00011451, rel=1e-6)   # 6 digits in the XML
     assert m.body_inertia[m.body("hub").id][2] == pytest.approx(2 * 0.02746713, rel=1e-6)  # cylinder axis
 
 
