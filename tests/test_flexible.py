@@ -185,7 +185,8 @@ def test_payload_spec_edit_reads_back():
     # about the hinge axis y; the XML stores the box size with 6 significant digits
     assert m.body_inertia[tip][1] == pytest.approx(fx.tip_inertia(4.233), rel=1e-5)
     assert m.body_mass[m.body("hub").id] == pytest.approx(9.00011451, rel=1e-6)   # 6 digits in the XML
-    assert m.body_inertia[m.body("hub").id][2] == pytest.approx(2 * 0.02746713, rel=1e-6)  # cylinder axis
+    # rotor ½·m·r² about its axis; r is stored with 6 digits (r² to ≤ 2e-5)
+    assert m.body_inertia[m.body("hub").id][2] == pytest.approx(2 * 0.02746713, rel=2e-5)
 
 
 def test_model_file_is_the_builder_output():
