@@ -725,7 +725,7 @@ def exp_robustness(ctx: ExperimentContext) -> ExperimentResult:
         res.add(Comparison(f"{SYSTEM}.robustness.ktkv_{sign}", SOURCE, fig,
                            f"settling-time change with Kt, Kv ×{sign} has the sign of the variation (all axes)", "-",
                            "yes", "yes" if same_sign else "no", None,
-                           status="match" if same_sign else "mismatch",
+                           status="match" if same_sign else "", errata=None if same_sign else "E000-R09",
                            note=f"Δ 2 % settling x, y, z = {', '.join(f'{x * 1e3:+.2f}' for x in dst)} ms "
                                 "(thesis: 'very small ... has the same sign with the variation')"))
         if ctx.plots:
