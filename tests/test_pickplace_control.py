@@ -109,3 +109,20 @@ def test_experiments_registered_with_one_quick():
     mine = [e for e in EXPERIMENTS.values() if e.system == "pickplace"]
     assert len(mine) >= 6
     assert any(e.quick for e in mine)
+
+
+def test_every_cited_errata_id_has_an_entry():
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    headings = set(re.findall(r"^## (E001-\d\d):", (root / "docs/errata/pickplace.md").read_text(), re.M))
+    cited = set(re.findall(r"E001-\d\d", Path(pp.__file__).read_text()))
+    assert cited and cited <= headings, cited - headings
+
+
+def test_quick_experiment_runs_and_z_matches_table6(tmp_path):
+    from mjarm.registry import ExperimentContext
+    res = EXPERIMENTS["pickplace.kinematics"].func(ExperimentContext(out_dir=tmp_path, quick=True, plots=False))
+    z = [c for c in res.comparisons if c.id.startswith("pickplace.fk.") and c.id.endswith(".z")]
+    assert len(z) == 4 and all(c.status == "match" for c in z)
+    assert all(c.status != "mismatch" for c in res.comparisons)

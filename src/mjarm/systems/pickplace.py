@@ -408,7 +408,7 @@ def metrics(rn: Run) -> dict:
            "rms_pos_err_last_cycle_rad": np.sqrt(np.mean(rn.e[last] ** 2, axis=0)).tolist(),
            "max_pos_err_last_cycle_rad": np.max(np.abs(rn.e[last]), axis=0).tolist()}
     if rn.a_hat is not None:
-        true = dynamics_params(PHYSICAL)
+        true = dynamics_params(PHYSICAL.replace(payload=rn.meta["payload_plant"]))   # the plant's link 3 + carton
         out["a_true"] = [true[n] for n in ADAPTIVE]
         out["a_final"] = rn.a_hat[-1].tolist()
         out["a_names"] = list(ADAPTIVE)
@@ -774,13 +774,17 @@ def run_cli(args) -> dict:
     return out
 
 
+def _t(x) -> str:
+    return "not reached" if x is None or not math.isfinite(x) else f"{x:.2f} s"
+
+
 def summarize(out: dict) -> str:
     m, p = out["metrics"], out["params"]
     f = lambda xs: ", ".join(f"{x:.1f}" for x in xs)  # noqa: E731
     s = (f"pick-and-place arm (seed 001), controller {p['controller']} ({p['law']} law), payload {p['payload_plant_kg']:g} kg "
          f"(model {p['payload_model_kg']:g} kg), {p['cycles']} cycles\n"
-         f"  convergence (|error| <= {BAND_POS:g} rad, rad/s for good): position {m['t_conv_pos_s']:.2f} s, "
-         f"velocity {m['t_conv_vel_s']:.2f} s\n"
+         f"  convergence time (|error| <= {BAND_POS:g} rad / {BAND_VEL:g} rad/s from then on): position "
+         f"{_t(m['t_conv_pos_s'])}, velocity {_t(m['t_conv_vel_s'])}\n"
          f"  peak torque [N·m]: {f(m['peak_torque_Nm'])}; last-cycle max error [rad]: "
          f"{', '.join(f'{x:.2e}' for x in m['max_pos_err_last_cycle_rad'])}")
     if "a_final" in m:
