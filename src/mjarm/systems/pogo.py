@@ -797,17 +797,27 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
                   timestep: float = 5e-4, impulse=None, nthread: int = 2) -> dict:
     """Closed-loop runs from many initial (α1, α̇1) at once: rollouts of Ts, the law vectorised.
 
-    ``impulse``: optional array of rod-rate kicks [rad/s] applied at t = 0 (an angular impulse
-    H = Ipa_total·Δα̇1 on the rod, given as the rate change).  Returns final states and peaks.
+    ``impulse``: optional array of angular impulses H [N·m·s] on the rod at t = 0 (the pendulum at
+    rest otherwise).  With M = [[Ipa + Imc, Imc], [Imc, Imc]], M·Δq̇ = (H, 0) gives
+    Δα̇1 = H/Ipa and Δα̇2 = −H/Ipa (the wheel keeps its absolute speed).
+    Returns recovered flags, settling times (|α1| < 1° to the end), final states and peaks.
+    Runs use a copy of the model with only the accelerometer sensor (sensors do not act on the
+    dynamics); the wheel/rod states are read from the rollout's full physics state.
     """
     from mujoco import rollout
-    model = build(p, timestep=timestep)
+    spec = build_spec(p, timestep=timestep)
+    for s in list(spec.sensors):                 # keep only what the law reads (same dynamics)
+        if s.name != "accel":
+            spec.delete(s)
+    model = compile_spec(spec)
     a0 = np.asarray(a0_rad, float).ravel()
     w0 = np.broadcast_to(np.asarray(w0, float), a0.shape).copy()
-    if impulse is not None:
-        w0 = w0 + np.asarray(impulse, float)
-    n = a0.size
     law = make_law(p, mode=mode, ideal=ideal)
+    w20 = np.zeros(a0.shape)
+    if impulse is not None:
+        dw = np.broadcast_to(np.asarray(impulse, float), a0.shape) / law.c.Ipa
+        w0, w20 = w0 + dw, w20 - dw
+    n = a0.size
     qa, qw, da, dw = _ids(model)
     spec_full = mujoco.mjtState.mjSTATE_FULLPHYSICS
     nstate = mujoco.mj_stateSize(model, spec_full)
@@ -816,7 +826,7 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
     acc = np.zeros(n)
     sadr = int(model.sensor("accel").adr[0])
     for i in range(n):
-        set_state(model, d, [a0[i], 0.0, w0[i], 0.0, 0.0])
+        set_state(model, d, [a0[i], 0.0, w0[i], w20[i], 0.0])
         mujoco.mj_getState(model, d, state[i], spec_full)
         acc[i] = d.sensordata[sadr]
     col = {"a1": 1 + qa, "a2": 1 + qw, "w1": 1 + model.nq + da, "w2": 1 + model.nq + dw,
@@ -829,11 +839,17 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
     settle_t = np.full(n, np.nan)
     datas = [mujoco.MjData(model) for _ in range(nthread)]
     band = math.radians(1.0)
+    models = [model] * n
+    st = np.zeros((n, every, nstate))
+    sd = np.zeros((n, every, model.nsensordata))
+    ctrl = np.zeros((n, every, model.nu))
     with rollout.Rollout(nthread=nthread) as pool:
         for k in range(nsamp):
             v = law(state[:, col["a1"]], state[:, col["w1"]], state[:, col["a2"]], state[:, col["w2"]], acc)
-            st, sd = pool.rollout(model, datas, state, v.reshape(n, 1, 1), nstep=every)
-            state = st[:, -1, :]
+            ctrl[:] = v[:, None, None]
+            pool.rollout(models, datas, np.ascontiguousarray(state), ctrl, nstep=every, skip_checks=True,
+                         state=st, sensordata=sd)
+            state = st[:, -1, :].copy()
             acc = sd[:, -1, sadr]
             a1 = st[:, :, col["a1"]]
             peak["abs_a1"] = np.maximum(peak["abs_a1"], np.abs(a1).max(axis=1))
@@ -849,3 +865,203 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
             "peak_abs_alpha1": peak["abs_a1"], "peak_motor_speed": peak["abs_w2"] * law.c.kappa,
             "peak_current": peak["abs_i"], "peak_voltage": peak["abs_v"], "final_w2": state[:, col["w2"]],
             "law": law}
+
+
+def design_feasibility_angle(p: ParamSet = AS_RUN, *, volts: float | None = None, fine_deg: float = 0.01) -> float:
+    """Largest recoverable angle [deg] under full voltage at the set's own (κ, mw) (MuJoCo, fine bisection)."""
+    V = p.si("Vmax") if volts is None else volts
+    fm = feasibility_map(p, volts=V, kappas=[p.si("kappa")], mws=[p.si("mw")], fine_deg=fine_deg)
+    return float(fm["fine_angle_deg"][0, 0])
+
+
+def run_recovery(p: ParamSet = AS_RUN, *, a0_deg: float, mode: str = "bangbang", ideal: bool = False,
+                 duration: float = 4.0, kappa=None, mw=None, timestep: float = 5e-4):
+    """One closed-loop MuJoCo run from rest at a0 (single-run path through mjarm.sim.simulate)."""
+    m = build(p, kappa=kappa, mw=mw, timestep=timestep)
+    law = make_law(p, mode=mode, ideal=ideal, kappa=kappa, mw=mw)
+    tr = mj_run(m, [math.radians(a0_deg), 0.0, 0.0, 0.0, 0.0], duration=duration,
+                controller=SampledController(m, law))
+    return tr, law, m
+
+
+def recovery_metrics(tr, kappa: float, *, band_deg: float = 1.0) -> dict:
+    x = tr["x"]
+    a1 = np.degrees(x[:, 0])
+    outside = np.flatnonzero(np.abs(a1) >= band_deg)
+    settle = float(tr.t[outside[-1] + 1]) if len(outside) and outside[-1] + 1 < len(tr.t) else (
+        0.0 if not len(outside) else float("nan"))
+    below = np.flatnonzero(a1 <= 0.0)
+    return {"reached_upright": bool(len(below)), "time_to_upright_s": float(tr.t[below[0]]) if len(below) else None,
+            "settle_time_1deg_s": settle, "final_angle_deg": float(a1[-1]), "min_angle_deg": float(a1.min()),
+            "max_abs_angle_deg": float(np.abs(a1).max()), "fell": bool(np.any(np.abs(a1) > 90.0)),
+            "peak_current_A": float(np.abs(x[:, 4]).max()), "peak_voltage_V": float(np.abs(tr["V"]).max()),
+            "peak_motor_speed_rpm": float(np.abs(x[:, 3]).max() * kappa / RPM),
+            "final_wheel_speed_rad_s": float(x[-1, 3])}
+
+
+@experiment(SYSTEM, "balance", title="Beyond the report: recovery from the feasibility angle and holding upright",
+            reproduces="seed 003 sec. 5 (next step: a controller), appendix A2 sensor models", source=SOURCE,
+            cost_s=20.0)
+def exp_balance(ctx: ExperimentContext) -> ExperimentResult:
+    from .. import plots
+    t0 = time.perf_counter()
+    p = AS_RUN
+    c = constants(p)
+    res = ExperimentResult(f"{SYSTEM}.balance", SYSTEM, "Balancing controller: bang-bang recovery + discrete LQR",
+                           "beyond seed 003 (its stated next step)")
+    a_feas = design_feasibility_angle(p)
+    tr, law, m = run_recovery(p, a0_deg=a_feas, mode="bangbang")
+    met = recovery_metrics(tr, c.kappa)
+    tr_i, _, _ = run_recovery(p, a0_deg=a_feas, mode="bangbang", ideal=True)
+    met_i = recovery_metrics(tr_i, c.kappa)
+    na, nw = (9, 7) if ctx.quick else (17, 13)
+    A0, W0 = np.meshgrid(np.linspace(-12, 12, na), np.linspace(-60, 60, nw), indexing="ij")
+    roa = balance_batch(p, np.radians(A0.ravel()), np.radians(W0.ravel()), mode="bangbang", duration=2.5)
+    rec = roa["recovered"].reshape(A0.shape)
+    j0 = int(np.argmin(np.abs(W0[0])))
+    at_rest = A0[:, j0][rec[:, j0]]
+    roa_rest = float(np.min(np.abs(A0[:, j0][~rec[:, j0]]))) if (~rec[:, j0]).any() else float("inf")
+    kicks = np.linspace(0.0, 0.4, 41)                      # N·m·s
+    imp = balance_batch(p, np.zeros_like(kicks), 0.0, impulse=kicks, mode="bangbang", duration=2.5)
+    okk = imp["recovered"]
+    first_fail = int(np.argmin(okk)) if not okk.all() else len(kicks)
+    h_max = float(kicks[first_fail - 1]) if first_fail > 0 else 0.0
+    nls = c.no_load_speed / RPM
+    res.metrics.update({"design": {"kappa": c.kappa, "mw_kg": c.mw, "Vmax": p.si("Vmax"), "Ts_s": p.si("Ts")},
+                        "lqr_gain_V_per_state": law.K, "lqr_closed_loop_poles_abs": np.abs(law.closed_loop_poles),
+                        "feasibility_angle_deg": a_feas, "recovery_with_sensors": met, "recovery_ideal_sensors": met_i,
+                        "roa_largest_angle_at_rest_deg": float(np.max(np.abs(at_rest))) if len(at_rest) else 0.0,
+                        "roa_first_failure_at_rest_deg": roa_rest, "roa_recovered_fraction": float(rec.mean()),
+                        "largest_impulse_rejected_Nms": h_max, "impulse_grid_step_Nms": float(kicks[1] - kicks[0]),
+                        "motor_no_load_speed_rpm": nls})
+    res.crossval["recovery_sensor_vs_ideal_settle_s"] = {
+        "max_error": abs((met["settle_time_1deg_s"] or 0) - (met_i["settle_time_1deg_s"] or 0)), "tolerance": 0.5, "unit": "s"}
+    res.notes.append(f"recovered from the feasibility angle {a_feas:.2f}° with sensor models: {met['reached_upright']} "
+                     f"and held within 1° after {met['settle_time_1deg_s']:.2f} s; peak motor speed "
+                     f"{met['peak_motor_speed_rpm']:.0f} rpm vs no-load {nls:.0f} rpm")
+    if ctx.plots:
+        out = Path(ctx.out_dir)
+        fig, axes = plots.new_figure(3, 1, figsize=(7.0, 6.5), sharex=True,
+                                     title=f"recovery from {a_feas:.2f}° (κ = {c.kappa:g}, mw = {c.mw:g} kg, sensors on)")
+        axes[0, 0].plot(tr.t, np.degrees(tr["x"][:, 0]), color=plots.COLORS["motor"], label="α1 (sensors)")
+        axes[0, 0].plot(tr_i.t, np.degrees(tr_i["x"][:, 0]), "--", color=plots.COLORS["reference"], label="α1 (ideal)")
+        axes[0, 0].set_ylabel("α1 [deg]")
+        axes[0, 0].legend()
+        axes[1, 0].plot(tr.t, tr["V"], color=plots.COLORS["command"])
+        axes[1, 0].set_ylabel("V [V]")
+        axes[2, 0].plot(tr.t, tr["x"][:, 3] * c.kappa / RPM, color=plots.COLORS["model"], label="motor speed")
+        axes[2, 0].axhline(nls, color=plots.COLORS["reference"], ls=":", label="no-load speed")
+        axes[2, 0].set_ylabel("motor speed [rpm]")
+        axes[2, 0].set_xlabel("time [s]")
+        axes[2, 0].legend()
+        res.figure(plots.save(fig, out / "pogo_balance_recovery.png"),
+                   "Recovery from the feasibility angle and holding (beyond seed 003)")
+        fig, axes = plots.new_figure(1, 1, figsize=(6.0, 4.2), title="region of attraction (bang-bang + LQR, sensors on)")
+        ax = axes[0, 0]
+        ax.pcolormesh(A0, W0, rec.astype(float), shading="nearest", cmap="RdYlGn", vmin=0, vmax=1)
+        ax.axvline(a_feas, color="k", ls="--", lw=0.8)
+        ax.axvline(-a_feas, color="k", ls="--", lw=0.8, label="feasibility angle (full voltage, at rest)")
+        ax.set_xlabel("initial α1 [deg]")
+        ax.set_ylabel("initial α̇1 [deg/s]")
+        ax.legend(loc="upper right")
+        res.figure(plots.save(fig, out / "pogo_region_of_attraction.png"),
+                   "Initial states recovered to |α1| < 1° within 3 s (green) (beyond seed 003)")
+    if ctx.video:
+        vid = render_recovery(tr, Path(ctx.out_dir) / "pogo_recovery.mp4", p, label=f"recovery from {a_feas:.1f} deg")
+        res.videos.append({"path": vid["path"], "poster": vid.get("poster"), "caption": "recovery from the feasibility angle"})
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+def render_recovery(tr, path, p: ParamSet = AS_RUN, *, label: str = "", time_scale: float = 1.0) -> dict:
+    """Render a recorded run (camera ``side`` of scene.xml) with mjarm.render.render_states."""
+    from ..render import render_states
+    m = build(p, scene=True)
+    qpos = tr["x"][:, :2]
+    return render_states(m, tr.t, qpos, path, camera="side", time_scale=time_scale, label=label or "pogo",
+                         width=320, height=240, fps=15)
+
+
+# ----------------------------------------------------------------------------------------------
+# CLI: mjarm run pogo
+# ----------------------------------------------------------------------------------------------
+def add_run_arguments(parser) -> None:
+    parser.add_argument("--angle", type=float, default=5.0, help="initial rod angle from upright [deg]")
+    parser.add_argument("--gear", type=float, default=None, help="gear ratio κ (default 8)")
+    parser.add_argument("--wheel-mass", type=float, default=None, dest="wheel_mass", help="mass of one wheel mw [kg] (default 0.26)")
+    parser.add_argument("--voltage", type=float, default=None,
+                        help="open loop (--controller none): constant terminal voltage toward upright [V] (default 24); "
+                             "closed loop: amplifier saturation [V]")
+    parser.add_argument("--controller", default="none", help="none | bangbang | lqr")
+    parser.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 2 open loop, 4 closed)")
+    parser.add_argument("--ideal-sensors", action="store_true", help="closed loop with true states (no sensor models)")
+    parser.add_argument("--params", default="as-run", help="as-run (appendix A2, default) | published (text)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--plots", default=None, metavar="DIR", help="write the time-history plot here")
+    parser.add_argument("--video", default=None, metavar="FILE", help="render the run to an mp4 (OSMesa)")
+
+
+def _resolve(args):
+    p = param_set(getattr(args, "params", "as-run"))
+    angle = check_finite_number("--angle", args.angle, lo=-180.0, hi=180.0)
+    kappa = None if args.gear is None else check_finite_number("--gear", args.gear, lo=0.0, lo_open=True, hi=100.0)
+    mw = None if args.wheel_mass is None else check_finite_number("--wheel-mass", args.wheel_mass, lo=0.0,
+                                                                  lo_open=True, hi=5.0)
+    volts = p.si("Vmax") if args.voltage is None else check_finite_number("--voltage", args.voltage, lo=0.0, hi=48.0)
+    if args.controller not in ("none", "bangbang", "lqr"):
+        raise ParameterError("--controller", args.controller, "'none', 'bangbang' or 'lqr'")
+    if args.controller != "none" and volts <= 0:
+        raise ParameterError("--voltage", args.voltage, "a positive saturation voltage for a closed loop")
+    dur = args.duration if args.duration is not None else (2.0 if args.controller == "none" else 4.0)
+    dur = check_finite_number("--duration", dur, lo=0.0, lo_open=True, hi=120.0)
+    return p, angle, kappa, mw, volts, dur
+
+
+def run_cli(args) -> dict:
+    p, angle, kappa, mw, volts, dur = _resolve(args)
+    c = constants(p, **({"kappa": kappa} if kappa else {}), **({"mw": mw} if mw else {}))
+    m = build(p, kappa=kappa, mw=mw)
+    x0 = [math.radians(angle), 0.0, 0.0, 0.0, 0.0]
+    if args.controller == "none":
+        v = math.copysign(volts, angle) if angle != 0 else 0.0     # toward upright
+        tr = mj_run(m, x0, duration=dur, volts=v)
+    else:
+        law = make_law(p, mode=args.controller, ideal=args.ideal_sensors, kappa=kappa, mw=mw, vmax=volts)
+        tr = mj_run(m, x0, duration=dur, controller=SampledController(m, law))
+    met = recovery_metrics(tr, c.kappa)
+    met["inertia_ratio"] = c.Imc / c.Ipa
+    out = {"system": SYSTEM,
+           "params": {"set": p.name, "angle_deg": angle, "kappa": c.kappa, "mw_kg": c.mw, "voltage_V": volts,
+                      "controller": args.controller, "duration_s": dur, **p.as_dict()},
+           "metrics": met,
+           "units": {"time_to_upright_s": "s", "settle_time_1deg_s": "s", "final_angle_deg": "deg",
+                     "min_angle_deg": "deg", "max_abs_angle_deg": "deg", "peak_current_A": "A",
+                     "peak_voltage_V": "V", "peak_motor_speed_rpm": "rpm", "final_wheel_speed_rad_s": "rad/s",
+                     "inertia_ratio": "-"}}
+    if args.plots:
+        from .. import plots
+        fig, axes = plots.new_figure(2, 1, sharex=True, title=f"pogo from {angle:g}°, controller {args.controller}")
+        axes[0, 0].plot(tr.t, np.degrees(tr["x"][:, 0]))
+        axes[0, 0].set_ylabel("α1 [deg]")
+        axes[1, 0].plot(tr.t, tr["x"][:, 4])
+        axes[1, 0].set_ylabel("current [A]")
+        axes[1, 0].set_xlabel("time [s]")
+        out["plots"] = [str(plots.save(fig, Path(args.plots) / "pogo_run.png"))]
+    if args.video:
+        out["video"] = render_recovery(tr, args.video, p, label=f"pogo {args.controller} from {angle:g} deg")
+    return out
+
+
+def summarize(out: dict) -> str:
+    m, q = out["metrics"], out["params"]
+    tu = m["time_to_upright_s"]
+    return (f"pogo, params {q['set']}, κ = {q['kappa']:g}, mw = {q['mw_kg']:g} kg, from {q['angle_deg']:g}°, "
+            f"controller {q['controller']}\n"
+            f"  reached upright: {m['reached_upright']}" + (f" at {tu:.3f} s" if tu is not None else "") +
+            f"; fell: {m['fell']}; final angle {m['final_angle_deg']:.3f}°\n"
+            f"  peak current {m['peak_current_A']:.2f} A, peak voltage {m['peak_voltage_V']:.1f} V, "
+            f"peak motor speed {m['peak_motor_speed_rpm']:.0f} rpm")
+
+
+register_system(System(name=SYSTEM, title="RoboPogo reaction-wheel inverted pendulum (seed 003)", source=SOURCE,
+                       add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize))
