@@ -398,7 +398,7 @@ def _fails(args) -> bool:
 
 
 def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=None, lo: float = 0.0,
-                  hi: float = 0.4, tol: float = 0.001, probes: int = 2, engine: str = "mujoco",
+                  hi: float = 0.4, tol: float = 0.002, probes: int = 2, engine: str = "mujoco",
                   kind: str = "overshoot", duration: float | None = None, listing: dict | None = None,
                   pool=None) -> dict:
     """k-section for the load where the run first fails the criterion (``kind``: "overshoot" or "carry").
@@ -592,7 +592,8 @@ def _case(ctx: ExperimentContext, res: ExperimentResult, stem: str, title: str, 
         cmpm = compare_moves(mv, ref)
         res.crossval[f"{stem}.position"] = {"max_error": max(cmpm["max_position_diff_fraction_of_stroke"]),
                                             "tolerance": 0.01, "unit": "fraction of the stroke"}
-        res.crossval[f"{stem}.settle_time"] = {"max_error": float(np.nanmax(np.abs(cmpm["settle_time_diff_s"]))),
+        # times are sampled every 0.25 ms: round away the float noise of the sample times
+        res.crossval[f"{stem}.settle_time"] = {"max_error": round(float(np.nanmax(np.abs(cmpm["settle_time_diff_s"]))), 9),
                                                "tolerance": 0.001, "unit": "s"}
     if ctx.plots:
         for path, kind in zip(plot_move(mv, ctx.out_dir, f"{SYSTEM}_{stem}", title, ref=ref),
@@ -649,7 +650,8 @@ def exp_loads(ctx: ExperimentContext) -> ExperimentResult:
     _cmp(res, "loads.no_overshoot_at_0.157", "Figs 9.10-9.11", "largest overshoot at the critical load 0.157", "rad",
          [-1.0, OVERSHOOT_CRITERION_RAD], max(ms[0.157]["overshoot"]))
     _cmp(res, "loads.joint2_overshoot_at_0.2", "Figs 9.13-9.15", "JOINT2 overshoot at load 0.2 ('JOINT2 starts overshooting too')",
-         "rad", [OVERSHOOT_CRITERION_RAD, 1.0], ms[0.2]["overshoot"][1], errata="E000-V06")
+         "rad", [OVERSHOOT_CRITERION_RAD, 1.0], ms[0.2]["overshoot"][1],
+         note="ours exceeds 1e-3 rad only from ~0.22 (0.0009 at 0.22, 0.0099 at 0.25); see E000-V06 (open)")
     res.runtime_s = time.perf_counter() - t0
     return res
 
@@ -726,10 +728,15 @@ def exp_disturbance(ctx: ExperimentContext) -> ExperimentResult:
              "rad", [0.0, 1e-3], max(m["steady_state_error"]), note=f"overshoot per joint: {np.round(m['overshoot'], 4).tolist()}")
     os90 = res.metrics["disturbance_90ms"]["overshoot"]
     _cmp(res, "disturbance.90ms.joint3_overshoots", "Figs 9.16-9.17", "JOINT3 overshoot after the 90 ms disturbance",
-         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], os90[2], errata="E000-V08")
+         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], os90[2])
+    os270 = res.metrics["disturbance_270ms"]["overshoot"]
+    _cmp(res, "disturbance.270ms.joint1_overshoots", "Figs 9.18-9.19", "JOINT1 overshoot after the 270 ms disturbance",
+         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], os270[0])
+    _cmp(res, "disturbance.270ms.joint2_overshoots", "Figs 9.18-9.19", "JOINT2 overshoot after the 270 ms disturbance",
+         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], os270[1], note="see E000-V08 (open)")
     os370 = res.metrics["disturbance_370ms"]["overshoot"]
     _cmp(res, "disturbance.370ms.all_overshoot", "Figs 9.20-9.21", "smallest overshoot over joints, 370 ms disturbance",
-         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], min(os370), errata="E000-V08")
+         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], min(os370))
     _, mg = _case(ctx, res, "disturbance_90ms_gravity", "disturbance at 90 ms (gravity)", "Figs 9.59-9.60",
                   disturbance={"t0": 0.090}, gravity=True, duration=0.8)
     _cmp(res, "disturbance.90ms_gravity.rejected", "Figs 9.59-9.60", "final error (gravity)", "rad", [0.0, 1e-3],
@@ -746,12 +753,12 @@ def exp_gravity(ctx: ExperimentContext) -> ExperimentResult:
     _, m0 = _case(ctx, res, "gravity_unloaded", "unloaded arm (gravity)", "Figs 9.40-9.42", gravity=True, duration=0.8)
     sin = _listing_move_time(True, as_run=True, duration=0.8)
     _cmp(res, "gravity.move_time", "Fig. 9.41", "move time with gravity (JOINT2's 2 % settling)", "s", 0.420,
-         m0["move_time_s"], rtol=0.05, errata="E000-V05",
+         m0["move_time_s"], rtol=0.05,
          note=f"arrival (error ≤ 1e-3 rad) {max(m0['arrive_time_s']):.4f} s; listing as printed (reference): "
-              f"{sin['move_time_s']:.4f} s")
+              f"{sin['move_time_s']:.4f} s; open deviation, see E000-V05")
     _cmp(res, "gravity.joint2_reverse", "Fig. 9.41", "time for JOINT2 to overcome the reaction torque (velocity ≥ 0)", "s",
-         [0.080, 0.120], m0["joint2_reverse_s"], errata="E000-V05",
-         note=f"CR2 back at its start at {m0['joint2_reverse_position_s'] * 1e3:.1f} ms")
+         [0.080, 0.120], m0["joint2_reverse_s"],
+         note=f"CR2 back at its start at {m0['joint2_reverse_position_s'] * 1e3:.1f} ms; see E000-V05")
     _cmp(res, "gravity.joint2_reverse_position", "Fig. 9.41", "time for CR2 to return to its start", "s",
          [0.080, 0.120], m0["joint2_reverse_position_s"])
     _cmp(res, "gravity.steady_state", "ch. IX.B.2.a", "steady-state error band with gravity", "rad", [0.0, 1e-4],
@@ -787,12 +794,12 @@ def exp_moves23(ctx: ExperimentContext) -> ExperimentResult:
             cr = critical_load(PUBLISHED, gravity=True, targets=tg, pool=pool, duration=0.8)
             res.metrics[f"critical_load.{name}"] = cr
             _cmp(res, f"{name}.critical_load", f, f"load at which {name} starts overshooting", "oz·s²/in",
-                 list(loads), cr["critical_load"], errata="E000-V09", note=cr["criterion"])
+                 list(loads), cr["critical_load"], note="see E000-V09. " + cr["criterion"])
             mv = run(PUBLISHED, gravity=True, load=loads[1], targets=tg, duration=0.8)
             os_ = metrics(mv)["overshoot"]
             _cmp(res, f"{name}.overshooting_joint", f, f"the joint that overshoots first at load {loads[1]} "
                  f"(thesis: JOINT{joint + 1})", "joint index", joint + 1, int(np.argmax(os_)) + 1, atol=0,
-                 errata="E000-V09", note=f"overshoot per joint {np.round(os_, 4).tolist()} rad")
+                 note=f"overshoot per joint {np.round(os_, 4).tolist()} rad; see E000-V09")
     res.runtime_s = time.perf_counter() - t0
     return res
 
@@ -840,8 +847,13 @@ def exp_delay3(ctx: ExperimentContext) -> ExperimentResult:
                  note=f"without delay {abs(m_none['joint2_min_position']):.4f} rad")
         rev_ok = abs(m_alg["joint2_min_position"]) <= 1e-3
         longer = m_alg["move_time_s"] - m_none["move_time_s"]
+        if not ch["feasible"]:
+            res.notes.append(f"{name}: the algorithm declares the case infeasible ({ch['reason']}); "
+                             f"delay {ch['delay3_s'] * 1e3:.0f} ms gives reverse excursion "
+                             f"{abs(m_alg['joint2_min_position']):.4f} rad, move time {m_alg['move_time_s']:.3f} s (E000-V10)")
+            continue
         _cmp(res, f"delay3.{name}.algorithm_removes_reverse", "ch. X", "JOINT2's reverse excursion with the algorithm's delay",
-             "rad", [-1e-3, 1e-3], abs(m_alg["joint2_min_position"]), errata="E000-V10" if not ch["feasible"] else None,
+             "rad", [-1e-3, 1e-3], abs(m_alg["joint2_min_position"]),
              note=f"delay {ch['delay3_s'] * 1e3:.1f} ms ({ch['reason']}); without delay "
                   f"{abs(m_none['joint2_min_position']):.4f} rad; move time change {longer * 1e3:+.1f} ms")
         if rev_ok:
@@ -863,8 +875,9 @@ def exp_listing_variants(ctx: ExperimentContext) -> ExperimentResult:
                 for vel in ("estimator", "measured"):
                     for sw in ("flag", "cdot"):
                         for kr in ("vsat", "v"):
-                            if coupling == "previous" and (vel, sw, kr) != ("estimator", "flag", "vsat"):
-                                continue
+                            default = (vel, sw, kr) == ("estimator", "flag", "vsat")
+                            if (coupling == "previous" or trig == "sin") and not default:
+                                continue     # the SAMPLE sensitivity is shown on the form the figures came from
                             mv = reference_run(PUBLISHED, gravity=gravity, duration=0.8 if gravity else DURATION,
                                                trig=trig, coupling=coupling, velocity=vel, switch=sw, km_rule=kr)
                             m = metrics(mv)
@@ -886,8 +899,8 @@ def exp_listing_variants(ctx: ExperimentContext) -> ExperimentResult:
             base = rows[0]
             _cmp(res, f"variants.{trig}.{'gravity' if gravity else 'no_gravity'}.move_time", fig,
                  f"move time, {trig} form ({'gravity' if gravity else 'no gravity'})", "s", sv, base["move_time_s"],
-                 rtol=0.05, errata="E000-V02" if trig == "sin" else ("E000-V05" if gravity else None),
-                 note=f"spread over the 8 SAMPLE reconstructions: {min(mt):.4f}-{max(mt):.4f} s; "
+                 rtol=0.05, errata="E000-V02" if trig == "sin" else None,
+                 note=f"spread over the {len(mt)} SAMPLE reconstruction(s): {min(mt):.4f}-{max(mt):.4f} s; "
                       f"JOINT2 reverse {base['joint2_reverse_s'] * 1e3:.1f} ms, min ĊR2 {base['joint2_min_velocity']:.2f} rad/s")
         lag = pick(gravity, "sin", "previous")[0]
         sim = pick(gravity, "sin", "simultaneous")[0]
