@@ -85,7 +85,7 @@ def test_page_loads_every_image_and_video(page):
     pc = doc["summary"]["page_check"]
     assert pc["error"] is None, pc
     assert pc["state"] == "loaded"                      # the page's check script ran
-    assert pc["broken"] == [] and pc["missing"] == []
+    assert pc["broken"] == [] and pc["missing"] == [] and pc["dangling"] == []
     assert pc["images"] == 2                            # the figure and the video poster
     assert pc["videos"] == 1 and pc["videos_loaded"] == 1
     assert pc["ok"] is True
@@ -106,3 +106,7 @@ def test_check_fails_on_broken_image_and_missing_file(page, tmp_path):
     assert f"{SYS}/line.png" in bad.missing                         # and found missing on disk
     assert 'data-broken="1"' in bad.dom
     assert bad.images == 2 and bad.videos_loaded == 1               # the rest still loads
+    # an in-page link to no anchor (an errata id no errata file defines) is caught too
+    page_html = (out / "index.html").read_text()
+    (out / "index.html").write_text(page_html.replace("</main>", '<a href="#E999-01">E999-01</a></main>'))
+    assert report.check_page(out / "index.html").dangling == ["E999-01"]

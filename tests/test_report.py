@@ -19,6 +19,7 @@ from mjarm.errors import ParameterError
 from mjarm.results import Comparison, ExperimentResult
 
 SYS = "zz_fake_report"
+_real_load_systems = report.load_systems
 ERRATUM = "E-FAKE-01"
 _CALLS = {"n": 0}   # per-process state: leaks into the result if a worker process were reused
 
@@ -96,6 +97,7 @@ def fakes(tmp_path, monkeypatch):
     """Register the fake experiments (and a fake errata dir); unregister afterwards."""
     monkeypatch.setenv("MJARM_ERRATA", str(_errata_dir(tmp_path)))
     monkeypatch.setenv("MJARM_NO_BROWSER", "1")          # the page itself is tested in test_browser.py
+    monkeypatch.setattr(report, "load_systems", dict)     # the fakes only: no real system is imported
     _register()
     yield
     _unregister()
@@ -112,6 +114,7 @@ def two_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("report")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("MJARM_ERRATA", str(_errata_dir(root)))
+        mp.setattr(report, "load_systems", dict)
         _register()
         try:
             sel = f"{SYS}.ok,{SYS}.quick"
@@ -205,6 +208,33 @@ def test_deterministic_regardless_of_jobs(two_runs):
     for r in a["experiments"] + b["experiments"]:
         assert r["metrics"]["calls_in_this_process"] == 1
     assert a["experiments"][1]["metrics"]["random"] == np.random.RandomState(0).rand()
+
+
+def test_system_module_failing_to_import_is_a_crash(fakes, tmp_path, monkeypatch, capsys):
+    """One broken system module: the others still load and run, the run exits 1 naming the module."""
+    import mjarm.systems
+    pkg = tmp_path / "systems"
+    pkg.mkdir()
+    (pkg / "zz_broken_system.py").write_text("raise ImportError('zz_broken_system needs a missing thing')\n")
+    (pkg / "zz_fine_system.py").write_text("LOADED = True\n")
+    monkeypatch.setattr(mjarm.systems, "__path__", [str(pkg)])
+    monkeypatch.setattr(report, "load_systems", _real_load_systems)     # undo the fixture's stub
+    import sys
+    try:
+        failed = report.load_systems()
+        assert list(failed) == ["mjarm.systems.zz_broken_system"]
+        assert "missing thing" in failed["mjarm.systems.zz_broken_system"]
+        assert sys.modules["mjarm.systems.zz_fine_system"].LOADED
+        parser = argparse.ArgumentParser()
+        report.add_arguments(parser)
+        assert report.main(parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.quick"])) == 1
+        err = capsys.readouterr().err
+        assert "crashed: mjarm.systems.zz_broken_system: system module failed to import" in err
+        assert "missing thing" in err
+    finally:
+        for name in ("zz_fine_system", "zz_broken_system"):
+            sys.modules.pop(f"mjarm.systems.{name}", None)
+            getattr(registry, "LOAD_ERRORS", {}).pop(name, None)
 
 
 def test_only_and_quick_select(fakes, tmp_path):

@@ -68,30 +68,35 @@ _SYSTEMS_PACKAGE = "mjarm.systems"
 # --------------------------------------------------------------------------------------------------
 
 def load_systems() -> dict[str, str]:
-    """Import every module of :mod:`mjarm.systems` like :func:`registry.load_all`, one at a time.
+    """Import every module of :mod:`mjarm.systems` (:func:`registry.load_all`), keeping going past failures.
 
     Returns:
         ``{module name: traceback}`` of the modules that failed to import (empty when all loaded), so
         one broken system is reported as a crash instead of taking the whole report down.
     """
-    try:
-        registry.load_all()
-        return {}
-    except Exception:  # noqa: BLE001 -- find out which module(s), below
-        pass
     import importlib
     import pkgutil
+    import warnings
 
     from . import systems
+    names = [i.name for i in pkgutil.iter_modules(systems.__path__) if not i.name.startswith("_")]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)     # reported as crashes instead
+            registry.load_all()
+    except Exception:  # noqa: BLE001 -- a load_all that raises: find out which module(s), below
+        pass
     failed = {}
-    for info in pkgutil.iter_modules(systems.__path__):
-        if info.name.startswith("_"):
-            continue
-        name = f"{systems.__name__}.{info.name}"
-        try:
-            importlib.import_module(name)
-        except Exception:  # noqa: BLE001
-            failed[name] = traceback.format_exc()
+    recorded = getattr(registry, "LOAD_ERRORS", None)
+    for name in names:
+        full = f"{systems.__name__}.{name}"
+        if recorded is not None and name in recorded:
+            failed[full] = recorded[name]
+        elif full not in sys.modules:
+            try:
+                importlib.import_module(full)
+            except Exception:  # noqa: BLE001
+                failed[full] = traceback.format_exc()
     return failed
 
 
@@ -162,29 +167,61 @@ def _run_one(exp, out_dir: str, quick: bool, video: bool) -> dict:
                 "log": log.getvalue()}
 
 
-def _context():
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _context(modules=()):
+    """The ``forkserver`` context, preloading the heavy imports and the system ``modules``.
+
+    The fork server imports them once; every worker is a fork of it, so an experiment does not pay
+    for importing mujoco / scipy / its system module.  (Preloading only takes effect when the fork
+    server starts, i.e. on the first pool of the process.)
+    """
     import multiprocessing as mp
     ctx = mp.get_context("forkserver")
-    # Preloaded once in the fork server; every worker is a cheap fork of it.
     ctx.set_forkserver_preload(["numpy", "mujoco", "matplotlib", "mjarm.report", "mjarm.results",
-                                "mjarm.plots"])
+                                "mjarm.plots", *modules])
     return ctx
+
+
+@contextlib.contextmanager
+def _one_blas_thread():
+    """One BLAS/OpenMP thread per worker (unless the user set it): N workers on N cores, and the
+    same thread count -- hence the same floating-point reductions -- whatever ``--jobs`` is."""
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    for k in _THREAD_VARS:
+        os.environ.setdefault(k, "1")
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _run_pool(exps, out_dir: Path, *, quick: bool, video: bool, jobs: int, progress: bool) -> dict:
     """Run ``exps`` in fresh worker processes; returns ``{id: worker payload}``."""
+    with _one_blas_thread():
+        return _run_pool_inner(exps, out_dir, quick=quick, video=video, jobs=jobs, progress=progress)
+
+
+def _run_pool_inner(exps, out_dir: Path, *, quick: bool, video: bool, jobs: int, progress: bool) -> dict:
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
     from tqdm import tqdm
 
     out: dict[str, dict] = {}
+    modules = sorted({e.func.__module__ for e in exps if e.func.__module__.startswith(_SYSTEMS_PACKAGE + ".")
+                      and e.func.__module__ in sys.modules})
     order = sorted(exps, key=lambda e: (-e.cost_s, e.id))    # longest first: shorter wall time
     broken = []
     bar = tqdm(total=len(exps), desc="reproduce", unit="exp", file=sys.stderr, disable=not progress,
                dynamic_ncols=True)
     with bar:
-        with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(exps))), mp_context=_context(),
+        with ProcessPoolExecutor(max_workers=max(1, min(jobs, len(exps))), mp_context=_context(modules),
                                  max_tasks_per_child=1) as pool:
             futs = {pool.submit(_run_one, e, str(out_dir), quick, video): e for e in order}
             for fut in as_completed(futs):
@@ -202,7 +239,7 @@ def _run_pool(exps, out_dir: Path, *, quick: bool, video: bool, jobs: int, progr
         # unfinished experiment failed with it.  Re-run each alone to find the one(s) at fault.
         for e in sorted(broken, key=lambda e: e.id):
             try:
-                with ProcessPoolExecutor(max_workers=1, mp_context=_context()) as pool:
+                with ProcessPoolExecutor(max_workers=1, mp_context=_context(modules)) as pool:
                     out[e.id] = pool.submit(_run_one, e, str(out_dir), quick, video).result()
             except BrokenProcessPool as exc:
                 out[e.id] = {"id": e.id, "ok": False, "runtime_s": float("nan"), "log": "",
@@ -872,6 +909,7 @@ class PageCheck:
     images: int = 0
     broken: list = dataclasses.field(default_factory=list)       # img/video sources that failed to load
     missing: list = dataclasses.field(default_factory=list)      # local src/href/poster with no file
+    dangling: list = dataclasses.field(default_factory=list)     # in-page links (#id) to no element
     videos: int = 0
     videos_loaded: int = 0
     state: str = ""                                               # "loaded" once the page's JS ran
@@ -909,10 +947,12 @@ def _collect(dom: str):
         def __init__(self):
             super().__init__()
             self.refs, self.broken, self.check, self.videos = [], [], {}, []
-            self.images = 0
+            self.images, self.ids = 0, set()
 
         def handle_starttag(self, tag, attrs):
             a = dict(attrs)
+            if a.get("id"):
+                self.ids.add(a["id"])
             for k in ("src", "href", "poster"):
                 if a.get(k):
                     self.refs.append(a[k])
@@ -965,6 +1005,7 @@ def check_page(index_html: str | Path, *, screenshot: str | Path | None = None, 
         return PageCheck(ok=False, dom=dom, error=f"chromium exit {r.returncode}: {r.stderr.strip()[-500:]}")
     p = _collect(dom)
     missing = []
+    dangling = sorted({ref[1:] for ref in p.refs if ref.startswith("#") and ref[1:] not in p.ids})
     for ref in p.refs:
         if re.match(r"^[a-zA-Z][a-zA-Z0-9+.-]*:", ref) or ref.startswith("#"):
             continue
@@ -973,13 +1014,14 @@ def check_page(index_html: str | Path, *, screenshot: str | Path | None = None, 
             missing.append(ref)
     loaded = sum(1 for v in p.videos if v.get("data-loaded"))
     state = p.check.get("data-state", "")
-    ok = not p.broken and not missing and state == "loaded" and loaded == len(p.videos)
+    ok = not p.broken and not missing and not dangling and state == "loaded" and loaded == len(p.videos)
     err = None
     if state != "loaded":
         err = "the page's check script did not run (no #page-check[data-state=loaded])"
     elif loaded != len(p.videos):
         err = f"{len(p.videos) - loaded} of {len(p.videos)} videos did not load their metadata"
-    return PageCheck(ok=ok, images=p.images, broken=p.broken, missing=sorted(set(missing)), videos=len(p.videos),
+    return PageCheck(ok=ok, images=p.images, broken=p.broken, missing=sorted(set(missing)), dangling=dangling,
+                     videos=len(p.videos),
                      videos_loaded=loaded, state=state, screenshot=shot, dom=dom, error=err)
 
 
@@ -1074,7 +1116,8 @@ def main(args: argparse.Namespace) -> int:
     pc = s.get("page_check")
     if pc is not None:
         print("page check (headless Chromium): " + ("ok" if pc["ok"] else
-              f"PROBLEMS: broken {pc['broken']}, missing {pc['missing']}, {pc['error'] or ''}")
+              f"PROBLEMS: broken {pc['broken']}, missing {pc['missing']}, links to no anchor "
+              f"{pc['dangling']} {pc['error'] or ''}")
               + (f"; screenshot {pc['screenshot']}" if pc["screenshot"] else ""))
     for p in s["problems"]:
         print(f"warning: {p}", file=sys.stderr)
