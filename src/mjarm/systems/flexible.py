@@ -952,7 +952,7 @@ def exp_thesis_on_physical(ctx: ExperimentContext) -> ExperimentResult:
         stab[f"{load:g}"]["least_stable_zeros"] = [complex(x) for x in zr[:0]] or [complex(x) for x in
                                                    sorted(z, key=lambda x: -x.real)[:3]]
         r.add(_cmp(f"physical.thesis.rhp_zero.{load:g}kg", "ch. III on the physical arm",
-                   f"largest real part of the zeros of τ→Φ, {load:g} kg", "1/s", [-math.inf, 0.0],
+                   f"largest real part of the zeros of τ→Φ, {load:g} kg", "1/s", [-1e6, 0.0],
                    float(np.max(z.real)), errata="E002-11",
                    note="a right-half-plane zero: computed torque on Φ leaves unstable internal dynamics"))
     r.metrics["stability"] = stab
