@@ -3,9 +3,10 @@
      constants from its ParamSet through MjSpec, so this file is the structure plus defaults. -->
 <mujoco model="agv">
   <compiler angle="radian" autolimits="true"/>
-  <!-- 0.5 ms step: the armature pole 1/tau_arm = 366 rad/s and the wheel-ground contact are resolved.
+  <!-- 0.1 ms step: MuJoCo integrates the dcmotor + inertia to first order in h; measured error of a
+       voltage step vs the exact motor TF: 3 % of the final speed at 0.5 ms, 0.7 % at 0.1 ms (README).
        implicitfast integrates the reflected viscous friction implicitly and the dcmotor current exactly. -->
-  <option timestep="0.0005" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.0001" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <default>
     <default class="agv">

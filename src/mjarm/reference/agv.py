@@ -174,6 +174,37 @@ def controller(which: int | str, *, Kcw: float = 23.75, reading: str = "corner")
     return out
 
 
+def controller_sections(which: int | str, *, Kcw: float = 23.75, reading: str = "corner") -> list:
+    """The controller as a cascade of first-order sections [Kcw/s, network 1, network 2].
+
+    Their product is :func:`controller`; run section by section, the sampled controller stays well
+    conditioned even when the lag poles (1e-4 rad/s) map to z = 1 - 1e-9 at a 0.1 ms step.
+    """
+    secs = [Kcw / S]
+    if int(which) == 1:
+        return secs
+    for a, b in NETWORK_NUMBERS:
+        if reading == "printed":
+            secs.append((1 + a * S) / (1 + b * S))
+        elif reading == "inverted":
+            secs.append((1 + b * S) / (1 + a * S))
+        elif reading == "corner":
+            secs.append((1 + S / a) / (1 + S / b))
+        else:
+            raise ValueError(f"unknown network reading {reading!r}")
+    return secs
+
+
+def first_order_coeffs(sec_z) -> tuple[float, float, float]:
+    """(b0, b1, a1) of a discrete first-order section y_k = b0 u_k + b1 u_k-1 - a1 y_k-1."""
+    num = np.atleast_1d(np.asarray(sec_z.num[0][0], float))
+    den = np.atleast_1d(np.asarray(sec_z.den[0][0], float))
+    num = np.concatenate([np.zeros(2 - len(num)), num]) if len(num) < 2 else num
+    if len(den) != 2 or len(num) != 2:
+        raise ValueError("not a first-order section")
+    return num[0] / den[0], num[1] / den[0], den[1] / den[0]
+
+
 # --------------------------------------------------------------------------------------------------
 # Metrics
 # --------------------------------------------------------------------------------------------------
@@ -443,6 +474,25 @@ class Lap:
     def duration(self) -> float:
         return sum(s[0] for s in self.segments())
 
+    def scalar(self, t: float) -> tuple[float, float, float, float]:
+        """(v, w, v', w') at one time t (fast path of __call__, for per-step controllers)."""
+        tab = self.__dict__.get("_tab")
+        if tab is None:
+            import bisect
+            segs = [s for s in self.segments() if s[0] > 0]
+            starts = np.cumsum([0.0] + [s[0] for s in segs])
+            tab = (bisect.bisect_right, list(starts[:-1]), segs)
+            object.__setattr__(self, "_tab", tab)
+        bis, starts, segs = tab
+        i = bis(starts, t) - 1
+        if i < 0:
+            i = 0
+        dur, v0, v1, w0, w1 = segs[i]
+        f = (t - starts[i]) / dur
+        if f >= 1.0:          # past the end: hold the final values
+            return v1, w1, 0.0, 0.0
+        return v0 + (v1 - v0) * f, w0 + (w1 - w0) * f, (v1 - v0) / dur, (w1 - w0) / dur
+
     def __call__(self, t):
         """(v, w, v', w') at time(s) t."""
         t = np.atleast_1d(np.asarray(t, float))
@@ -471,6 +521,12 @@ class StraightStart:
     acc: float = 1.0
     duration: float = 1.5
 
+    def scalar(self, t: float) -> tuple[float, float, float, float]:
+        """(v, w, v', w') at one time t."""
+        if t < self.v / self.acc:
+            return self.acc * t, 0.0, self.acc, 0.0
+        return self.v, 0.0, 0.0, 0.0
+
     def __call__(self, t):
         t = np.atleast_1d(np.asarray(t, float))
         ta = self.v / self.acc
@@ -492,3 +548,55 @@ def integrate_pose(t, v, w):
 def motor_plant(*, Jt: float, Ra: float, La: float, Kw: float, Km: float, beta: float = 0.0):
     """Exact R-L motor + inertia speed/voltage TF: Km / ((Jt s + beta)(La s + Ra) + Km Kw) (eq 7.17)."""
     return Km / ((Jt * S + beta) * (La * S + Ra) + Km * Kw)
+
+
+@dataclasses.dataclass(frozen=True)
+class Trapezoid:
+    """Straight run: accelerate at ``acc`` to ``v``, hold ``hold`` s, brake at -``acc`` to rest, rest ``rest`` s.
+
+    With acc = 1 m/s^2 the motor-speed ramps are +-250 rad/s^2 (§7.3, eq 7.20: R0 = n v'/R).
+    """
+
+    v: float = 0.5
+    acc: float = 1.0
+    hold: float = 1.0
+    rest: float = 0.5
+
+    @property
+    def t_ramp(self) -> float:
+        return self.v / self.acc
+
+    @property
+    def duration(self) -> float:
+        return 2 * self.t_ramp + self.hold + self.rest
+
+    def scalar(self, t: float):
+        ta = self.t_ramp
+        if t < ta:
+            return self.acc * t, 0.0, self.acc, 0.0
+        if t < ta + self.hold:
+            return self.v, 0.0, 0.0, 0.0
+        if t < 2 * ta + self.hold:
+            return self.v - self.acc * (t - ta - self.hold), 0.0, -self.acc, 0.0
+        return 0.0, 0.0, 0.0, 0.0
+
+    def __call__(self, t):
+        out = np.array([self.scalar(float(x)) for x in np.atleast_1d(t)])
+        return out[:, 0], out[:, 1], out[:, 2], out[:, 3]
+
+
+def ramp_error_linear(L, R0: float, t):
+    """Speed error e(t) = r - y of the loop L for a ramp r = R0 t (continuous), shape like t."""
+    Sns = ct.feedback(1, L)
+    r = ct.forced_response(Sns, T=np.asarray(t, float), U=R0 * np.asarray(t, float))
+    return np.squeeze(np.asarray(r.outputs))
+
+
+def steady_ramp_error(*, R0: float, Kcw: float, Kw: float, Km: float, Ra: float, beta: float = 0.0) -> float:
+    """Steady ramp error of the type-1 loop Kcw/s * motor with viscous friction beta (t -> infinity).
+
+    Velocity constant Kv = Kcw Km / (Ra beta + Km Kw): e = R0 / Kv.  (The networks of Gcw2 have unit DC
+    gain, so this is the same for both controllers — but reached only after the networks' slowest
+    time constant, 1/0.0001 s.)
+    """
+    return R0 * (Ra * beta + Km * Kw) / (Kcw * Km)

@@ -238,42 +238,59 @@ def reduced_mass_matrix(model, data) -> np.ndarray:
 class SpeedLoop:
     """Decentralized motor-speed loop: Va = C(z) (r - phi_m'), one identical SISO controller per motor.
 
-    The controller C(s) is discretized at ``period`` with ``method``.  ``period`` equal to the physics
-    step is the "continuous" loop; ``period = Ts`` the sampled one: the speed is sampled at t_k = k Ts
-    and the voltage held until t_k+1 (zero-order hold); ``delay=1`` applies u_k one sample later
-    (computation delay).
+    The controller is the cascade of first-order sections of
+    :func:`mjarm.reference.agv.controller_sections` (Kcw/s, then the networks), each discretized at
+    ``period`` with ``method``.  ``period`` equal to the physics step is the "continuous" loop;
+    ``period = Ts`` the sampled one: the speed is sampled at t_k = k Ts and the voltage held until
+    t_k+1 (zero-order hold); ``delay=1`` applies u_k one sample later (computation delay).
 
     Args:
+        which: 1 or 2 (eqs 7.29, 7.30).
         reference: ``reference(t) -> (2,)`` motor-speed references [rad/s] (left, right).
     """
 
-    def __init__(self, C, *, period: float, method: str = "tustin", delay: int = 0, reference=None,
-                 drive_scale: float = 1.0):
-        Cz = ref.discretize(C, period, method)
-        self.A, self.B, self.C, self.D = ref.ss_arrays(Cz)
+    def __init__(self, which: int, *, period: float, method: str = "tustin", delay: int = 0,
+                 reference=None, Kcw: float = 23.75, reading: str = "corner"):
+        secs = ref.controller_sections(which, Kcw=Kcw, reading=reading)
+        self.coef = np.array([ref.first_order_coeffs(ref.discretize(c, period, method)) for c in secs])
         self.period, self.delay = period, int(delay)
+        if self.delay not in (0, 1):
+            raise ParameterError("delay", delay, "0 or 1 samples")
         self.reference = reference
-        self.scale = drive_scale
 
     def reset(self, model, data):
-        self.drive = DCMotorDrive(model, MOTORS, voltage_scale=self.scale)
-        self.enc = JointEncoders(model, MOTORS)
-        self.x = np.zeros((self.A.shape[0], 2))
+        self.drive = DCMotorDrive(model, MOTORS)
+        enc = JointEncoders(model, MOTORS)
+        self.dl, self.dr = (int(k) for k in enc.dadr)
+        self.gl, self.gr = (float(g) for g in enc.gear)
+        self.cl, self.cr = (int(model.actuator(mo).id) for mo in MOTORS)
+        ns = len(self.coef)
+        self.sec = [tuple(float(c) for c in row) for row in self.coef]
+        self.u_prev = [[0.0, 0.0] for _ in range(ns)]     # each section's previous input (left, right)
+        self.y_prev = [[0.0, 0.0] for _ in range(ns)]     # and previous output
         self.every = max(1, int(round(self.period / model.opt.timestep)))
+        if abs(self.every * model.opt.timestep - self.period) > 1e-9 * self.period:
+            raise ParameterError("period", self.period, f"a multiple of the physics step {model.opt.timestep}")
         self.k = 0
-        self.u = np.zeros(2)
-        self.pending = np.zeros(2)
+        self.pending = (0.0, 0.0)
 
     def __call__(self, model, data):
+        # plain floats: this runs every physics step in the continuous loop
         if self.k % self.every == 0:
-            e = self.reference(data.time) - self.enc.rate(data)
-            y = (self.C @ self.x)[0] + self.D[0, 0] * e
-            self.x = self.A @ self.x + self.B @ e[None, :]
+            rl, rr = self.reference(data.time)
+            qv = data.qvel
+            x = [rl - self.gl * qv[self.dl], rr - self.gr * qv[self.dr]]
+            for i, (b0, b1, a1) in enumerate(self.sec):
+                up, yp = self.u_prev[i], self.y_prev[i]
+                y = [b0 * x[0] + b1 * up[0] - a1 * yp[0], b0 * x[1] + b1 * up[1] - a1 * yp[1]]
+                self.u_prev[i], self.y_prev[i] = x, y
+                x = y
             if self.delay:
-                self.u, self.pending = self.pending, y
+                u, self.pending = self.pending, (x[0], x[1])
             else:
-                self.u = y
-            self.drive.apply(data, self.u)
+                u = x
+            data.ctrl[self.cl] = u[0]
+            data.ctrl[self.cr] = u[1]
         self.k += 1
 
 
@@ -538,5 +555,540 @@ def exp_design(ctx: ExperimentContext) -> ExperimentResult:
         ax[0, j].set_title(f"controller {which} unit step (cf. Fig {'7.4b' if which == 1 else '7.6a'})")
         ax[0, j].legend()
     _fig(ctx, res, fig, "steps_linear", "Unit-step responses of the linear loops (cf. seed 004 Figs 7.4b, 7.6a)")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+# ----------------------------------------------------------------------------------------------------
+# References, runs and the torque split
+# ----------------------------------------------------------------------------------------------------
+
+
+class MotorReference:
+    """Motor-speed references from a body-velocity profile with ``profile.scalar(t) -> (v, w, v', w')``.
+
+    ``__call__(t)`` returns the motor speeds (left, right) [rad/s]; ``full(t)`` speeds and accelerations
+    (inverse differential-drive kinematics times n).
+    """
+
+    def __init__(self, profile, *, R: float, b1: float, n: float):
+        self.profile, self.R, self.b1, self.n = profile, R, b1, n
+        self.k = n / R
+
+    def full(self, t):
+        v, w, dv, dw = self.profile.scalar(t)
+        b1, k = self.b1, self.k
+        return (np.array([k * (v - b1 * w), k * (v + b1 * w)]), np.array([k * (dv - b1 * dw), k * (dv + b1 * dw)]))
+
+    def __call__(self, t):
+        v, w, _, _ = self.profile.scalar(t)
+        return (self.k * (v - self.b1 * w), self.k * (v + self.b1 * w))
+
+
+class StepReference:
+    """Constant motor-speed step ``amplitude`` [rad/s] on both motors from t = 0 (straight motion)."""
+
+    def __init__(self, amplitude: float):
+        self.a = np.array([amplitude, amplitude], float)
+        self.pair = (float(amplitude), float(amplitude))
+
+    def __call__(self, t):
+        return self.pair
+
+    def full(self, t):
+        return self.a, np.zeros(2)
+
+
+def _friction_dof_force(model, data, dofs) -> np.ndarray:
+    """Generalized force of the dof-friction (frictionloss) constraint rows at ``dofs``."""
+    out = np.zeros(len(dofs))
+    sel = np.flatnonzero(data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
+    for i in sel:
+        j = int(data.efc_id[i])
+        if j in dofs:
+            out[dofs.index(j)] += data.efc_force[i]
+    return out
+
+
+def torque_split(model, data, n: float) -> np.ndarray:
+    """Motor-side torque split per motor [N m], shape (5, 2): rows (total Km Ia, friction, inertial,
+    traction, traction from the contact forces).
+
+    Recomputes ``mj_forward`` at the current state; friction = viscous (passive) + Coulomb
+    (frictionloss constraint) reflected to the motor; inertial = (n^2 (J_M + J_GB) + I_wheel) phi''/n;
+    traction = the remainder, cross-checked by the contact rows' generalized force at the wheel dofs.
+    """
+    mujoco.mj_forward(model, data)
+    dofs = [int(model.joint(w).dofadr[0]) for w in WHEELS]
+    aids = [model.actuator(mo).id for mo in MOTORS]
+    tau_m = data.actuator_force[aids]                               # K i (motor side)
+    fr = -(data.qfrc_passive[dofs] + _friction_dof_force(model, data, dofs)) / n
+    inertia_w = np.array([model.dof_armature[k] + 0.0 for k in dofs])  # dof armature (0) + actuator armature
+    arm = model.actuator_armature[aids] * n**2
+    Iw = np.array([model.body_inertia[model.jnt_bodyid[model.joint(w).id]][1] for w in WHEELS])
+    inertial = (arm + inertia_w + Iw) * data.qacc[dofs] / n
+    traction = tau_m - fr - inertial
+    contact = data.qfrc_constraint[dofs] - _friction_dof_force(model, data, dofs)
+    return np.vstack([tau_m, fr, inertial, traction, -contact / n])
+
+
+def body_signals(model, data) -> np.ndarray:
+    """(x, y, heading, v, w) of the logic centre: pose and body-frame velocities."""
+    quat = data.qpos[3:7]
+    yaw = math.atan2(2 * (quat[0] * quat[3] + quat[1] * quat[2]), 1 - 2 * (quat[2] ** 2 + quat[3] ** 2))
+    v = data.qvel[0] * math.cos(yaw) + data.qvel[1] * math.sin(yaw)
+    return np.array([data.qpos[0], data.qpos[1], yaw, v, data.qvel[5]])
+
+
+def run_loop(ps: ParamSet = PUBLISHED, *, controller: str = "2", sampled: bool = False, method: str = "tustin",
+             delay: int = 0, reference=None, duration: float = 1.0, friction: bool = True, trolley: bool = False,
+             timestep: float | None = None, record_every: int = 10, split: bool = False, inertia=None):
+    """Run the MuJoCo model under one controller; returns (model, Trace).
+
+    Signals: ``motor_speed`` (2,) [rad/s], ``reference`` (2,) [rad/s], ``current`` (2,) [A],
+    ``voltage`` (2,) [V], ``body`` (x, y, heading, v, w), and with ``split`` the torque split (5, 2) [N m].
+    """
+    model, data = build_model(ps, friction=friction, trolley=trolley, timestep=timestep)
+    n = ps.si("n")
+    if controller in ("1", "2", 1, 2):
+        period = ps.si("Ts") if sampled else model.opt.timestep
+        ctl = SpeedLoop(int(controller), period=period, method=method, delay=delay, reference=reference,
+                        Kcw=ps.si("Kcw"))
+    elif controller == "centralized":
+        ctl = CentralizedController(ps, reference=reference.full,
+                                    inertia=inertia or trolley_inertia(ps, with_trolley=trolley))
+    else:
+        raise ParameterError("controller", controller, "1, 2 or centralized")
+    enc = JointEncoders(model, MOTORS)
+    drive = DCMotorDrive(model, MOTORS)
+    sig = {"motor_speed": Signal(lambda m, d: enc.rate(d), "rad/s"),
+           "reference": Signal(lambda m, d: np.asarray(reference(d.time), float), "rad/s"),
+           "current": Signal(lambda m, d: drive.current(d), "A"),
+           "voltage": Signal(lambda m, d: d.ctrl[:2].copy(), "V"),
+           "body": Signal(body_signals, "m, m, rad, m/s, rad/s")}
+    if split:
+        sig["split"] = Signal(lambda m, d: torque_split(m, d, n), "N m (motor side)")
+    tr = simulate(model, data, ctl, duration=duration, signals=sig, record_every=record_every, system=SYSTEM,
+                  meta={"params": ps.name, "controller": controller, "sampled": sampled, "method": method,
+                        "delay": delay, "friction": friction, "trolley": trolley})
+    return model, tr
+
+
+def linear_prediction(ps: ParamSet, which: int, t, *, inertia: str = "straight"):
+    """Continuous closed-loop unit step of C(s) * motor(s) with the inertia of the MuJoCo motion
+    (``straight``: (Jb + Jc + I_wheel)/n^2 + J_M + J_GB) or the thesis' plant (``thesis``)."""
+    d = derived(ps)
+    if inertia == "thesis":
+        P_ = plant_tf(ps, "printed")
+    else:
+        P_ = ref.motor_plant(Jt=d["J_straight"], Ra=d["Ra"], La=d["La"], Kw=ps.si("Kw"), Km=ps.si("Km"))
+    tt, y = ref.closed_loop_step(ref.controller(which, Kcw=ps.si("Kcw")) * P_, t_end=float(t[-1]),
+                                 n=max(20001, len(t)))
+    return np.interp(t, tt, y)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Experiments
+# ----------------------------------------------------------------------------------------------------
+
+
+@experiment(SYSTEM, "sampled", title="The 50 ms sampled loop: discretizations, sample delay, real margins",
+            reproduces="§7.3 (ws > 2 wc argument), eqs 7.29-7.30 sampled at Ts = 50 ms", source=SRC,
+            quick=True, cost_s=3.0)
+def exp_sampled(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    ps = PUBLISHED
+    res = ExperimentResult(f"{SYSTEM}.sampled", SYSTEM, "Sampled velocity loop at Ts = 50 ms",
+                           "§7.3 sampling argument; controllers 7.29-7.30")
+    Ts = ps.si("Ts")
+    P_ = plant_tf(ps, "printed")
+    table = {}
+    for which in (1, 2):
+        C = ref.controller(which, Kcw=ps.si("Kcw"))
+        cont = ref.margins(C * plant_tf(ps, "factored"))
+        table[f"C{which}/continuous"] = {k: v for k, v in cont.items() if k != "w180"}
+        for method in ref.DISCRETIZATIONS:
+            for delay in (0, 1):
+                L = ref.sampled_loop(P_, C, Ts, method=method, delay=delay)
+                mg = {k: v for k, v in ref.margins(L).items() if k != "w180"}
+                if mg["stable"]:
+                    t, y = ref.closed_loop_step(L, t_end=4.0)
+                    sm = ref.step_metrics(t, y)
+                    mg.update(overshoot_pct=sm.overshoot_pct, ts_2pct=sm.ts_2pct, tr_0_100=sm.tr_0_100)
+                table[f"C{which}/{method}/delay{delay}"] = mg
+    res.metrics["loops"] = table
+    rq = ref.requirements()
+    res.metrics["ws_over_wc"] = {"required_wc": rq["ws"] / rq["wc"], "controller2_wc": rq["ws"] / 15.6}
+    res.notes.append("Plant sampled exactly behind a zero-order hold; at Ts = 50 ms its poles (-250, -366 rad/s) "
+                     "map to |z| < 1e-5, so P(z) ~ (1/Kw)/z: the hold itself adds one sample of lag before any "
+                     "computation delay (E004-07).")
+    c2 = table["C2/tustin/delay0"]
+    _cmp(res, "sampled.pm_tustin", "Table 7.3 (PM) vs the 50 ms loop", "PM of loop 2, Tustin, no computation delay",
+         "deg", 83.9, c2["pm_deg"], atol=0.05, errata="E004-07",
+         note="the thesis' PM is the continuous loop's; sampled at Ts the margin collapses (E004-07)")
+    c2d = table["C2/tustin/delay1"]
+    _cmp(res, "sampled.pm_tustin_delay", "Table 7.3 (PM) vs the 50 ms loop", "PM of loop 2, Tustin, one-sample delay",
+         "deg", 83.9, c2d["pm_deg"], atol=0.05, errata="E004-07")
+    _cmp(res, "sampled.overshoot_tustin", "Table 7.3 (overshoot) vs the 50 ms loop", "overshoot of loop 2, Tustin",
+         "%", 0.02, c2.get("overshoot_pct"), atol=0.005, errata="E004-07")
+    _cmp(res, "sampled.loop1_stable", "§7.4 step 1 vs the 50 ms loop", "loop 1 sampled: largest |closed-loop pole|",
+         "-", 1.0, table["C1/tustin/delay0"]["max_abs_pole"], errata="E004-07",
+         note="source value 1 is the stability limit; loop 1 (wc = 181 rad/s > ws/2 = 62.8) is unstable sampled")
+    if ctx.plots:
+        fig, ax = plots.new_figure(1, 2, figsize=(10, 4))
+        t, y = ref.closed_loop_step(ref.controller(2) * plant_tf(ps, "printed"), t_end=3.0, n=30001)
+        ax[0, 0].plot(t, y, color="k", label="continuous")
+        for i, (method, delay) in enumerate((("tustin", 0), ("tustin", 1), ("backward_diff", 0), ("zoh", 0),
+                                             ("backward_diff", 1))):
+            L = ref.sampled_loop(P_, ref.controller(2), Ts, method=method, delay=delay)
+            tt, yy = ref.closed_loop_step(L, t_end=3.0)
+            ax[0, 0].step(tt, yy, where="post", color=plots.AXIS_COLORS[i], label=f"{method}, delay {delay}")
+        ax[0, 0].set_xlabel("t [s]")
+        ax[0, 0].set_ylabel("motor speed / reference [-]")
+        ax[0, 0].set_title("controller 2 sampled at 50 ms (cf. Fig 7.6a)")
+        ax[0, 0].legend()
+        w = np.logspace(-1, math.log10(math.pi / Ts * 0.999), 2000)
+        for i, (method, delay) in enumerate((("tustin", 0), ("tustin", 1), ("backward_diff", 0))):
+            L = ref.sampled_loop(P_, ref.controller(2), Ts, method=method, delay=delay)
+            Lw = ref.freq_response(L, w)
+            ax[0, 1].plot(np.degrees(np.unwrap(np.angle(Lw))) - 360 * (np.degrees(np.angle(Lw[0])) > 0),
+                          20 * np.log10(np.abs(Lw)), color=plots.AXIS_COLORS[i], label=f"{method}, delay {delay}")
+        Lc = np.squeeze((ref.controller(2) * plant_tf(ps, "factored"))(1j * w))
+        ax[0, 1].plot(np.degrees(np.unwrap(np.angle(Lc))), 20 * np.log10(np.abs(Lc)), "k", label="continuous")
+        ax[0, 1].plot([-180], [0], "k+", ms=10)
+        ax[0, 1].set_xlim(-300, -60)
+        ax[0, 1].set_ylim(-30, 30)
+        ax[0, 1].set_xlabel("phase [deg]")
+        ax[0, 1].set_ylabel("|L| [dB]")
+        ax[0, 1].set_title("Nichols, up to the Nyquist frequency 62.8 rad/s")
+        ax[0, 1].legend()
+        _fig(ctx, res, fig, "sampled", "Controller 2 sampled at Ts = 50 ms: step responses and Nichols plots for "
+             "several discretizations with and without a one-sample delay (the thesis shows only the continuous loop)")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+def _step_case(ps, which, *, sampled, friction, amplitude, duration, method="tustin", delay=0, timestep=None):
+    model, tr = run_loop(ps, controller=str(which), sampled=sampled, method=method, delay=delay,
+                         reference=StepReference(amplitude), duration=duration, friction=friction,
+                         timestep=timestep, record_every=2 if which == 1 else (50 if sampled else 10))
+    return model, tr
+
+
+@experiment(SYSTEM, "steps", title="MuJoCo motor-speed steps, controllers 1 and 2, continuous and sampled, vs linear",
+            reproduces="Figs 7.4b, 7.6a; Tables 7.2-7.3 time-domain entries", source=SRC, quick=False, cost_s=12.0)
+def exp_steps(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    ps = PUBLISHED
+    res = ExperimentResult(f"{SYSTEM}.steps", SYSTEM, "Motor-speed step responses on the MuJoCo AGV",
+                           "Figs 7.4b, 7.6a")
+    Ts = ps.si("Ts")
+    out = {}
+    fig, ax = plots.new_figure(2, 2, figsize=(10, 7))
+    for j, which in enumerate((1, 2)):
+        dur = 0.4 if which == 1 else 1.5
+        for friction in (False, True):
+            model, tr = _step_case(ps, which, sampled=False, friction=friction, amplitude=1.0, duration=dur)
+            y = tr["motor_speed"][:, 0]
+            yl = linear_prediction(ps, which, tr.t)
+            ylt = linear_prediction(ps, which, tr.t, inertia="thesis")
+            sm = ref.step_metrics(tr.t, y)
+            key = f"C{which}/continuous/{'friction' if friction else 'frictionless'}"
+            out[key] = {"max_diff_vs_linear": float(np.abs(y - yl).max()),
+                        "max_diff_vs_thesis_plant": float(np.abs(y - ylt).max()),
+                        "left_right_max_diff": float(np.abs(tr["motor_speed"][:, 0] - tr["motor_speed"][:, 1]).max()),
+                        "overshoot_pct": sm.overshoot_pct, "tr_0_100": sm.tr_0_100, "ts_2pct": sm.ts_2pct}
+            ax[0, j].plot(tr.t, y, color=plots.AXIS_COLORS[2 * friction], label=f"MuJoCo, {'with' if friction else 'no'} friction")
+            if not friction:
+                ax[0, j].plot(tr.t, yl, "--", color="k", label="linear (eq 7.18, MuJoCo inertia)")
+                table = TABLE_72 if which == 1 else TABLE_73
+                for k in ("overshoot", "tr", "ts"):
+                    mine = {"overshoot": sm.overshoot_pct, "tr": sm.tr_0_100, "ts": sm.ts_2pct}[k]
+                    _cmp(res, f"steps.C{which}.{k}", f"Table 7.{1 + which}", f"MuJoCo controller {which}: {k}",
+                         UNITS[k], table[k], mine, rtol=0.05, atol=HALF_ULP["72" if which == 1 else "73"][k],
+                         errata="E004-08",
+                         note="MuJoCo's chassis inertia in straight motion is (Jb+Jc)/n^2, 2 % below Jt; tolerance "
+                              "5 %: the first-order dcmotor integration at h = 0.1 ms (~0.7 % of the step) plus "
+                              "that inertia difference")
+        ax[0, j].axhline(1.0, color=plots.COLORS["command"], lw=0.8)
+        ax[0, j].set_title(f"controller {which}, continuous (unit step, cf. Fig {'7.4b' if which == 1 else '7.6a'})")
+        ax[0, j].set_xlabel("t [s]")
+        ax[0, j].set_ylabel("motor speed [rad/s]")
+        ax[0, j].legend()
+    # with friction at the lap's motor speed (0.3 m/s -> 75 rad/s), where eq 6.9 is not dominant
+    model, tr = _step_case(ps, 2, sampled=False, friction=True, amplitude=75.0, duration=1.5)
+    y = tr["motor_speed"][:, 0] / 75.0
+    yl = linear_prediction(ps, 2, tr.t)
+    sm = ref.step_metrics(tr.t, y)
+    out["C2/continuous/friction/75rad_s"] = {"max_diff_vs_linear": float(np.abs(y - yl).max()),
+                                            "overshoot_pct": sm.overshoot_pct, "tr_0_100": sm.tr_0_100,
+                                            "ts_2pct": sm.ts_2pct}
+    ax[0, 1].plot(tr.t, y, color=plots.AXIS_COLORS[3], label="MuJoCo, friction, 75 rad/s step (normalized)")
+    ax[0, 1].legend()
+    # sampled at 50 ms: loop 2 (three discretizations) against the discrete linear prediction
+    P_case = ref.motor_plant(Jt=derived(ps)["J_straight"], Ra=derived(ps)["Ra"], La=derived(ps)["La"],
+                             Kw=ps.si("Kw"), Km=ps.si("Km"))
+    for i, (method, delay) in enumerate((("tustin", 0), ("backward_diff", 0), ("backward_diff", 1))):
+        model, tr = _step_case(ps, 2, sampled=True, friction=False, amplitude=1.0, duration=2.0, method=method,
+                               delay=delay)
+        L = ref.sampled_loop(P_case, ref.controller(2), Ts, method=method, delay=delay)
+        tk, yk = ref.closed_loop_step(L, t_end=2.0)
+        ym = np.interp(tk, tr.t, tr["motor_speed"][:, 0])
+        out[f"C2/sampled/{method}/delay{delay}"] = {"max_diff_vs_discrete_linear_at_samples": float(np.abs(ym - yk).max()),
+                                                    "overshoot_pct": ref.step_metrics(tr.t, tr["motor_speed"][:, 0]).overshoot_pct}
+        ax[1, 0].plot(tr.t, tr["motor_speed"][:, 0], color=plots.AXIS_COLORS[i], label=f"MuJoCo, {method}, delay {delay}")
+        ax[1, 0].plot(tk, yk, "o", ms=3, color=plots.AXIS_COLORS[i])
+    ax[1, 0].set_title("controller 2 sampled at 50 ms (dots: discrete linear prediction)")
+    ax[1, 0].set_xlabel("t [s]")
+    ax[1, 0].set_ylabel("motor speed [rad/s]")
+    ax[1, 0].legend()
+    # loop 1 sampled: unstable; measure the growth per sample against the largest closed-loop pole
+    model, tr = _step_case(ps, 1, sampled=True, friction=False, amplitude=1e-3, duration=0.4)
+    L1 = ref.sampled_loop(P_case, ref.controller(1), Ts, method="tustin")
+    pole = ref.margins(L1)["max_abs_pole"]
+    ks = np.arange(0, 9) * Ts
+    ysamp = np.interp(ks, tr.t, tr["motor_speed"][:, 0]) - 1e-3
+    growth = float(abs(ysamp[-1] / ysamp[-3]) ** 0.5)
+    out["C1/sampled/tustin"] = {"growth_per_sample": growth, "predicted_max_abs_pole": pole}
+    res.crossval["C1_sampled_growth_vs_pole"] = {"max_error": abs(growth - pole) / pole, "tolerance": 0.02, "unit": "-"}
+    ax[1, 1].semilogy(tr.t, np.abs(tr["motor_speed"][:, 0] - 1e-3) / 1e-3, color=plots.AXIS_COLORS[0],
+                      label="MuJoCo |error| / step, loop 1, Tustin at 50 ms")
+    ax[1, 1].semilogy(ks, np.abs(ysamp[2]) / 1e-3 * pole ** ((ks - ks[2]) / Ts), "k--", label=f"|z|max^k = {pole:.2f}^k")
+    ax[1, 1].set_xlabel("t [s]")
+    ax[1, 1].legend()
+    ax[1, 1].set_title("controller 1 sampled at 50 ms: unstable")
+    _fig(ctx, res, fig, "steps_mujoco", "MuJoCo motor-speed step responses (cf. seed 004 Figs 7.4b, 7.6a), "
+         "continuous and sampled, with the linear predictions")
+    for k in ("C1", "C2"):
+        e = out[f"{k}/continuous/frictionless"]["max_diff_vs_linear"]
+        res.crossval[f"{k}_continuous_frictionless_vs_linear"] = {"max_error": e, "tolerance": 0.03 if k == "C1" else 0.005,
+                                                                  "unit": "fraction of the step"}
+    res.metrics.update(out)
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+def _motor_ref(ps, profile):
+    return MotorReference(profile, R=ps.si("R"), b1=derived(ps)["b1"], n=ps.si("n"))
+
+
+@experiment(SYSTEM, "ramp", title="The ramp requirement (250 rad/s^2, error <= 1 rad/s) measured; the straight start",
+            reproduces="§7.3 ramp requirement, eq 7.22, Fig 7.7; §7.4 straight start (Fig 7.8)", source=SRC,
+            quick=False, cost_s=10.0)
+def exp_ramp(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    ps = PUBLISHED
+    d = derived(ps)
+    res = ExperimentResult(f"{SYSTEM}.ramp", SYSTEM, "Ramp requirement and straight start", "§7.3, Fig 7.7, Fig 7.8")
+    prof = ref.Trapezoid(v=ps.si("v_start"), acc=ps.si("acc_start"), hold=1.0, rest=0.5)
+    R0 = ps.si("n") * ps.si("acc_start") / ps.si("R")          # eq 7.20: 250 rad/s^2
+    ta = prof.t_ramp
+    # window where the ramp error of loop 1 has settled (its transient ~ 0.1 s); loop 2's never does
+    win_up = (ta - 0.2, ta)
+    win_dn = (2 * ta + prof.hold - 0.2, 2 * ta + prof.hold)
+    out = {}
+    fig, ax = plots.new_figure(2, 1, figsize=(8, 6.5), sharex=True)
+    cases = [("1", False, "tustin", 0, True), ("2", False, "tustin", 0, False), ("2", False, "tustin", 0, True),
+             ("2", True, "backward_diff", 0, True), ("2", True, "tustin", 0, True)]
+    for i, (c, sampled, method, delay, friction) in enumerate(cases):
+        model, tr = run_loop(ps, controller=c, sampled=sampled, method=method, delay=delay,
+                             reference=_motor_ref(ps, prof), duration=prof.duration, friction=friction, record_every=10)
+        e = tr["reference"][:, 0] - tr["motor_speed"][:, 0]
+        key = f"C{c}/{'sampled ' + method if sampled else 'continuous'}/{'friction' if friction else 'frictionless'}"
+        mu = (tr.t >= win_up[0]) & (tr.t < win_up[1])
+        md = (tr.t >= win_dn[0]) & (tr.t < win_dn[1])
+        out[key] = {"error_end_of_up_ramp": float(e[mu][-1]), "error_end_of_brake": float(e[md][-1]),
+                    "max_abs_error_in_brake": float(np.abs(e[md]).max()),
+                    "v_final_start": float(tr["body"][np.searchsorted(tr.t, ta + prof.hold - 1e-9), 3])}
+        ax[0, 0].plot(tr.t, tr["motor_speed"][:, 0], color=plots.AXIS_COLORS[i], label=key)
+        ax[1, 0].plot(tr.t, e, color=plots.AXIS_COLORS[i])
+    ax[0, 0].plot(tr.t, tr["reference"][:, 0], "k--", label="reference (+-250 rad/s^2)")
+    ax[0, 0].set_ylabel("left motor speed [rad/s]")
+    ax[0, 0].legend(fontsize=7)
+    ax[1, 0].axhline(1, color=plots.COLORS["reference"], ls=":")
+    ax[1, 0].axhline(-1, color=plots.COLORS["reference"], ls=":", label="requirement |e| <= 1 rad/s")
+    ax[1, 0].set_ylabel("error r - phi_m' [rad/s]")
+    ax[1, 0].set_xlabel("t [s]")
+    ax[1, 0].legend()
+    _fig(ctx, res, fig, "ramp", "Trapezoidal straight run: +-250 rad/s^2 motor ramps (v' = +-1 m/s^2 to 0.5 m/s), "
+         "cf. seed 004 Fig 7.7 (ramp) and §7.4 (straight start)")
+    # linear predictions of the steady ramp error
+    e_lin = ref.steady_ramp_error(R0=R0, Kcw=ps.si("Kcw"), Kw=ps.si("Kw"), Km=ps.si("Km"), Ra=d["Ra"])
+    e_fric = ref.steady_ramp_error(R0=R0, Kcw=ps.si("Kcw"), Kw=ps.si("Kw"), Km=ps.si("Km"), Ra=d["Ra"],
+                                   beta=ps.si("beta_L"))
+    tt = np.linspace(0, ta, 5001)
+    e2 = ref.ramp_error_linear(ref.controller(2) * plant_tf(ps, "printed"), R0, tt)[-1]
+    res.metrics.update(cases=out, steady_error_linear=e_lin, steady_error_with_viscous=e_fric,
+                       C2_linear_error_after_ramp=float(e2))
+    _cmp(res, "ramp.C1", "§7.3, eq 7.22", "ramp error, controller 1, MuJoCo with friction (end of 0.5 s ramp)",
+         "rad/s", 1.0, out["C1/continuous/friction"]["error_end_of_up_ramp"], rtol=0.05,
+         note=f"bound of eq 7.22; linear prediction with the viscous friction of eq 6.9: {e_fric:.4f} rad/s")
+    _cmp(res, "ramp.C2", "§7.3, eq 7.22", "ramp error, controller 2, MuJoCo with friction (end of 0.5 s ramp)",
+         "rad/s", 1.0, out["C2/continuous/friction"]["error_end_of_up_ramp"], rtol=0.05, errata="E004-09",
+         note=f"the lag networks cut the in-band gain 16x: linear prediction after 0.5 s {e2:.2f} rad/s")
+    _cmp(res, "start.v", "§7.4 straight start", "speed reached after the 1 m/s^2 start, controller 2, friction",
+         "m/s", ps.si("v_start"), out["C2/continuous/friction"]["v_final_start"], rtol=0.02,
+         note="1 s after the end of the ramp")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+def _lap_run(ps, controller, *, trolley=False, friction=True, lap=None, split=False, inertia=None):
+    lap = lap or ref.Lap(v=ps.si("v_lap"), acc=ps.si("acc_start"))
+    model, tr = run_loop(ps, controller=controller, reference=_motor_ref(ps, lap), duration=lap.duration,
+                         friction=friction, trolley=trolley, record_every=20, split=split, inertia=inertia)
+    return lap, model, tr
+
+
+def _lap_errors(ps, lap, tr) -> dict:
+    e = tr["reference"] - tr["motor_speed"]
+    v, w, _, _ = lap(tr.t)
+    b = tr["body"]
+    x, y, th = ref.integrate_pose(tr.t, v, w)
+    return {"max_abs_speed_error": float(np.abs(e).max()), "rms_speed_error": float(np.sqrt(np.mean(e**2))),
+            "max_abs_v_error": float(np.abs(b[:, 3] - v).max()), "max_abs_w_error": float(np.abs(b[:, 4] - w).max()),
+            "final_position_error": float(math.hypot(b[-1, 0] - x[-1], b[-1, 1] - y[-1])),
+            "max_position_error": float(np.hypot(b[:, 0] - x, b[:, 1] - y).max())}
+
+
+@experiment(SYSTEM, "lap", title="A lap at 0.3 m/s on two straights: kinematics, torque split, transmission efficiency",
+            reproduces="§6 Figs 6.4-6.7 (lap, torques, friction torques, motor speeds); §7 eq 7.20", source=SRC,
+            quick=False, cost_s=12.0)
+def exp_lap(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    ps = PUBLISHED
+    d = derived(ps)
+    res = ExperimentResult(f"{SYSTEM}.lap", SYSTEM, "Lap at 0.3 m/s with the torque split", "Figs 6.4-6.7")
+    lap, model, tr = _lap_run(ps, "2", split=True)
+    res.notes.append(f"Path (Fig 6.1 is missing from the excerpt): start from rest at 1 m/s^2, two {lap.straight} m "
+                     f"straights joined by two half circles of radius {lap.radius} m at v = {lap.v} m/s, yaw-rate "
+                     f"ramps of {lap.t_ramp} s at each turn entry/exit; lap time {lap.duration:.2f} s.")
+    sp = tr["split"]            # (k, 5, 2): total, friction, inertial, traction, traction from contacts
+    ms = tr["motor_speed"]
+    b = tr["body"]
+    # differential-drive kinematics check: (v, w) from the wheel speeds vs the chassis velocities
+    vk, wk = ref.body_velocity(ms[:, 0] / ps.si("n"), ms[:, 1] / ps.si("n"), R=ps.si("R"), b1=d["b1"])
+    kin_v = float(np.abs(vk - b[:, 3]).max())
+    kin_w = float(np.abs(wk - b[:, 4]).max())
+    res.crossval["kinematics_v"] = {"max_error": kin_v, "tolerance": 0.003, "unit": "m/s"}
+    res.crossval["kinematics_w"] = {"max_error": kin_w, "tolerance": 0.01, "unit": "rad/s"}
+    res.crossval["traction_remainder_vs_contact"] = {"max_error": float(np.abs(sp[:, 3] - sp[:, 4]).max()),
+                                                     "tolerance": 1e-3, "unit": "N m"}
+    # friction torque vs eq 6.9 at the measured speed (the frictionloss constraint is soft near 0)
+    beta = np.array([ps.si("beta_L"), ps.si("beta_R")])
+    moving = np.abs(ms) > 5.0
+    f69 = ref.friction_torque(ms, viscous=beta, coulomb=ps.si("tau_c"))
+    res.crossval["friction_vs_eq_6_9_when_moving"] = {"max_error": float(np.abs(sp[:, 1] - f69)[moving].max()),
+                                                      "tolerance": 1e-3, "unit": "N m"}
+    # efficiency: traction share of the motor work, over the lap and on the cruise parts
+    P_tot = np.sum(sp[:, 0] * ms, axis=1)
+    P_tr = np.sum(sp[:, 3] * ms, axis=1)
+    dt = np.diff(tr.t, prepend=tr.t[0])
+    eta_lap = float(np.sum(P_tr * dt) / np.sum(P_tot * dt))
+    acc = tr.t < lap.v / lap.acc
+    eta_acc = float(np.sum((P_tr * dt)[acc]) / np.sum((P_tot * dt)[acc]))
+    share = {k: float(np.mean(np.abs(sp[:, i, :]))) for i, k in enumerate(("total", "friction", "inertial", "traction"))}
+    errs = _lap_errors(ps, lap, tr)
+    res.metrics.update(lap=dataclasses.asdict(lap), lap_duration=lap.duration, efficiency_lap=eta_lap,
+                       efficiency_first_acceleration=eta_acc, mean_abs_torque_share=share,
+                       peak_motor_torque=float(np.abs(sp[:, 0]).max()), peak_current=float(np.abs(tr["current"]).max()),
+                       peak_voltage=float(np.abs(tr["voltage"]).max()), tracking=errs)
+    _cmp(res, "lap.v_cruise", "Fig 6.4a", "cruise speed on the straights (mean)", "m/s", 0.3,
+         float(np.mean(b[(tr.t > 2.0) & (tr.t < 4.0), 3])), rtol=0.01)
+    w_turn = lap.v / lap.radius
+    t_turn = (lap.straight / lap.v) + lap.t_ramp + 0.5 * (math.pi - w_turn * lap.t_ramp) / w_turn
+    _cmp(res, "lap.w_turn", "Fig 6.4b", "yaw rate mid-turn", "rad/s", w_turn,
+         float(np.interp(t_turn, tr.t, b[:, 4])), rtol=0.02, note="our path: v/radius (Fig 6.1 missing)")
+    if ctx.plots:
+        fig, ax = plots.new_figure(2, 2, figsize=(11, 7))
+        v, w, _, _ = lap(tr.t)
+        x, y, _ = ref.integrate_pose(tr.t, v, w)
+        ax[0, 0].plot(x, y, "k--", label="reference path (ours; Fig 6.1 missing)")
+        ax[0, 0].plot(b[:, 0], b[:, 1], color=plots.COLORS["motor"], label="MuJoCo, controller 2")
+        ax[0, 0].set_aspect("equal")
+        ax[0, 0].set_xlabel("x [m]")
+        ax[0, 0].set_ylabel("y [m]")
+        ax[0, 0].legend()
+        ax[0, 1].plot(tr.t, b[:, 3], label="v [m/s] (cf. Fig 6.4a)")
+        ax[0, 1].plot(tr.t, b[:, 4], label="w [rad/s] (cf. Fig 6.4b)")
+        ax[0, 1].plot(tr.t, ms[:, 0] / 100, label="left motor speed / 100 [rad/s] (cf. Fig 6.7)")
+        ax[0, 1].plot(tr.t, ms[:, 1] / 100, label="right motor speed / 100 [rad/s]")
+        ax[0, 1].set_xlabel("t [s]")
+        ax[0, 1].legend(fontsize=7)
+        for j, side in enumerate(("left", "right")):
+            a = ax[1, j]
+            a.plot(tr.t, sp[:, 0, j], "k", label="total Km Ia")
+            a.plot(tr.t, sp[:, 1, j], color=plots.AXIS_COLORS[1], label="friction (eq 6.9, cf. Fig 6.6)")
+            a.plot(tr.t, sp[:, 2, j], color=plots.AXIS_COLORS[2], label="inertial (J_M + J_GB) phi_m''")
+            a.plot(tr.t, sp[:, 3, j], color=plots.AXIS_COLORS[0], label="traction (to the chassis)")
+            a.set_title(f"{side} motor torque split (cf. Fig 6.5{'ab'[j]}), motor side")
+            a.set_xlabel("t [s]")
+            a.set_ylabel("N m")
+            a.legend(fontsize=7)
+        _fig(ctx, res, fig, "lap", f"Lap at 0.3 m/s: path, velocities, and the motor torque split into friction, "
+             f"inertial and traction parts (cf. seed 004 Figs 6.4-6.7); efficiency over the lap {eta_lap:.1%}")
+    if ctx.video:
+        from ..render import render_states
+        qpos = _replay_qpos(model, tr)
+        v = render_states(model, tr.t, qpos, Path(ctx.out_dir) / "agv_lap.mp4", camera="overview", time_scale=0.5,
+                          label="Agilino lap, controller 2")
+        res.videos.append({"path": v["path"], "poster": v.get("poster"), "caption": "lap at 0.3 m/s (2x fast)"})
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+def _replay_qpos(model, tr) -> np.ndarray:
+    """Planar qpos (x, y, z = wheel radius, yaw quaternion, wheel angles unknown -> 0) for renders."""
+    b = tr["body"]
+    q = np.zeros((len(tr.t), model.nq))
+    q[:, 0], q[:, 1], q[:, 2] = b[:, 0], b[:, 1], 0.1
+    q[:, 3], q[:, 6] = np.cos(b[:, 2] / 2), np.sin(b[:, 2] / 2)
+    return q
+
+
+@experiment(SYSTEM, "trolley", title="Off-centre mass (towed trolley): decentralized loop degrades, centralized fixes it",
+            reproduces="§7.1-7.2 (eqs 7.7-7.10, the named but unanalysed case xm, ym != 0)", source=SRC,
+            quick=False, cost_s=25.0)
+def exp_trolley(ctx: ExperimentContext) -> ExperimentResult:
+    t0 = time.perf_counter()
+    ps = PUBLISHED
+    res = ExperimentResult(f"{SYSTEM}.trolley", SYSTEM, "Towing an off-centre load", "§7.1-7.2 (beyond the excerpt)")
+    lap = ref.Lap(v=ps.si("v_lap"), acc=ps.si("acc_start"))
+    ti = trolley_inertia(ps)
+    res.notes.append(f"Load {ps.v('m_trolley')} kg rigidly at ({ps.v('x_trolley')}, {ps.v('y_trolley')}) m on a "
+                     f"frictionless skid: whole system M = {ti['M']:.1f} kg, J = {ti['J']:.2f} kg m^2, "
+                     f"xm = {ti['xm']:.3f} m, ym = {ti['ym']:.3f} m.")
+    runs = {}
+    traces = {}
+    for label, c, trolley in (("alone/controller 2", "2", False), ("trolley/controller 2", "2", True),
+                              ("trolley/centralized", "centralized", True), ("alone/centralized", "centralized", False)):
+        if ctx.quick and label.startswith("alone/centralized"):
+            continue
+        _, _, tr = _lap_run(ps, c, trolley=trolley, lap=lap)
+        runs[label] = _lap_errors(ps, lap, tr)
+        traces[label] = tr
+    res.metrics["runs"] = runs
+    res.metrics["trolley_inertia"] = ti
+    a, t_, c = runs["alone/controller 2"], runs["trolley/controller 2"], runs["trolley/centralized"]
+    res.metrics["degradation_factor_speed_error"] = t_["max_abs_speed_error"] / a["max_abs_speed_error"]
+    res.metrics["centralized_over_decentralized_trolley"] = c["max_abs_speed_error"] / t_["max_abs_speed_error"]
+    if ctx.plots:
+        fig, ax = plots.new_figure(1, 2, figsize=(11, 4.2))
+        v, w, _, _ = lap(next(iter(traces.values())).t)
+        x, y, _ = ref.integrate_pose(next(iter(traces.values())).t, v, w)
+        ax[0, 0].plot(x, y, "k--", label="reference path")
+        for i, (lab, tr) in enumerate(traces.items()):
+            ax[0, 0].plot(tr["body"][:, 0], tr["body"][:, 1], color=plots.AXIS_COLORS[i], label=lab)
+            e = tr["reference"][:, 1] - tr["motor_speed"][:, 1]
+            ax[0, 1].plot(tr.t, e, color=plots.AXIS_COLORS[i], label=lab)
+        ax[0, 0].set_aspect("equal")
+        ax[0, 0].legend(fontsize=7)
+        ax[0, 0].set_xlabel("x [m]")
+        ax[0, 0].set_ylabel("y [m]")
+        ax[0, 1].set_xlabel("t [s]")
+        ax[0, 1].set_ylabel("right motor speed error [rad/s]")
+        ax[0, 1].legend(fontsize=7)
+        _fig(ctx, res, fig, "trolley", "Lap with a towed off-centre load: decentralized controller 2 vs the "
+             "centralized inverse-dynamics controller (beyond the excerpt; cf. §7.1-7.2)")
     res.runtime_s = time.perf_counter() - t0
     return res
