@@ -1,0 +1,98 @@
+"""Pogo experiments, balancing controller and CLI handler.
+
+Closed-loop predictions are checked with stated bands: recovery means |α1| < 1° from the settling
+time to the end; the wheel must stay below the motor's no-load speed 8790 rpm (appendix A2, the
+speed at which the back-EMF equals the 24 V supply, so the amplifier cannot drive it faster).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pytest
+
+from mjarm.errors import ParameterError
+from mjarm.registry import EXPERIMENTS, SYSTEMS, ExperimentContext
+from mjarm.systems import pogo as P
+
+NO_LOAD_RPM = 8790.0
+HOLD_BAND_DEG = 1.0
+
+
+def _args(**kw):
+    parser = argparse.ArgumentParser()
+    P.add_run_arguments(parser)
+    argv = []
+    for k, v in kw.items():
+        argv += [f"--{k.replace('_', '-')}", str(v)]
+    return parser.parse_args(argv)
+
+
+def test_registered():
+    assert "pogo" in SYSTEMS
+    for name in ("free_swing", "feasibility", "balance"):
+        assert f"pogo.{name}" in EXPERIMENTS
+    assert EXPERIMENTS["pogo.free_swing"].quick
+
+
+@pytest.mark.parametrize("kw", [dict(gear=-2), dict(wheel_mass=0), dict(angle=400), dict(voltage=-5),
+                                dict(controller="pid"), dict(params="text")])
+def test_bad_cli_values_raise_parameter_error(kw):
+    with pytest.raises(ParameterError):
+        P.run_cli(_args(**kw))
+
+
+def test_cli_open_loop_full_voltage_reaches_upright_from_5_degrees():
+    out = P.run_cli(_args(angle=5))
+    assert set(out) >= {"system", "params", "metrics", "units"}
+    assert out["system"] == "pogo"
+    # full voltage held past upright tips the rod over the other side: only the crossing counts
+    assert out["metrics"]["reached_upright"] and out["metrics"]["time_to_upright_s"] < 2.0
+    assert set(out["units"]) <= set(out["metrics"])
+    assert "pogo" in P.summarize(out)
+
+
+def test_cli_open_loop_beyond_the_feasibility_angle_falls():
+    out = P.run_cli(_args(angle=12))
+    assert not out["metrics"]["reached_upright"] and out["metrics"]["fell"]
+
+
+def test_sensor_model_resolutions():
+    s = P.SensorModel.from_params(P.AS_RUN, kappa=8.0)
+    assert s.adc_lsb == 5.0 / 256
+    # gyro LSB: (5/256 V) / (0.05 V/(deg/s)) = 0.390625 deg/s
+    assert math.degrees(s.gyro(math.radians(0.39062))) == pytest.approx(0.390625, rel=1e-12)
+    assert math.degrees(s.gyro(math.radians(1000.0))) == pytest.approx(50.0 - 0.390625, rel=1e-12)  # saturates
+    # encoder: one count = 2π/512 of the motor = 2π/(512·κ) of the wheel
+    assert s.encoder_counts(2 * math.pi / (512 * 8) * 1.0001) == 1.0
+    assert s.tilt(0.0) == 0.0
+
+
+def test_lqr_closed_loop_is_stable_and_discrete():
+    law = P.make_law(P.AS_RUN, mode="lqr")
+    assert np.all(np.abs(law.closed_loop_poles) < 1.0)
+    assert law.s.Ts == 0.01
+
+
+@pytest.mark.parametrize("ideal", [True, False])
+def test_recovers_from_the_feasibility_angle_and_holds(ideal):
+    a_feas = P.design_feasibility_angle(P.AS_RUN, fine_deg=0.05)
+    tr, law, m = P.run_recovery(P.AS_RUN, a0_deg=a_feas, ideal=ideal, duration=3.0)
+    met = P.recovery_metrics(tr, 8.0, band_deg=HOLD_BAND_DEG)
+    assert met["reached_upright"] and not met["fell"]
+    assert math.isfinite(met["settle_time_1deg_s"]) and met["settle_time_1deg_s"] < 2.5
+    assert met["peak_motor_speed_rpm"] < NO_LOAD_RPM
+    assert met["peak_voltage_V"] <= 24.0
+
+
+@pytest.mark.slow
+def test_free_swing_experiment_runs_quick():
+    import tempfile
+    from pathlib import Path
+    with tempfile.TemporaryDirectory() as d:
+        res = P.exp_free_swing(ExperimentContext(out_dir=Path(d), quick=True))
+        assert all(Path(f["path"]).is_file() for f in res.figures)
+    ids = {c.id: c for c in res.comparisons}
+    assert ids["pogo.free_swing.f_dft_simulink"].errata == "E003-02"
+    assert res.crossval["swing_alpha1_mujoco_vs_reference"]["max_error"] < 2e-3
