@@ -461,7 +461,8 @@ def _curve_reach(a: float, ak1: float, e0: float) -> tuple[float, float, float]:
 
 
 def choose_delay3(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False, targets=None,
-                  q0=(0.0, 0.0, 0.0), margin: float = 1.25) -> dict:
+                  q0=(0.0, 0.0, 0.0), margin: float = 1.25, refine: bool = True,
+                  candidates: int = 4) -> dict:
     """The JOINT3 step delay that removes JOINT2's reverse motion without lengthening the move.
 
     From the initial orientation q0 and the commanded steps (signs s2, s3), with the stall torque
@@ -471,8 +472,15 @@ def choose_delay3(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool =
     * during JOINT3's full-acceleration burst both saturate: [J2 D23; D32 J3]·[θ̈2 θ̈3] = [s2τs − G2, s3τs − G3];
       the burst lasts t3* (JOINT3 reaching its curve, :func:`_curve_reach` with the coupled θ̈3);
     * if s2·θ̈2 < 0 the burst costs JOINT2 the velocity Δv = |θ̈2|·t3*; JOINT2 must already have it:
-      delay = margin·Δv/|a2| (margin 1.25 for back-emf, the armature lag and the posture change);
-    * the move is not lengthened if delay + T3 ≤ T2 (ideal move times of the curve follower).
+      d_min = margin·Δv/|a2| (margin 1.25 for back-emf, the armature lag and the posture change);
+    * JOINT3 must still finish before JOINT2 (the move is not lengthened): d_max = T2 − T3 (ideal move
+      times of the curve follower: full acceleration into the curve, then the curve);
+    * infeasible if d_min > d_max.  Without ``refine`` the delay is d_min.  With ``refine`` (default)
+      ``candidates`` delays evenly spread over [d_min, d_max] are tried on the independent replay of
+      the equations (:mod:`mjarm.reference.revolute_dsl`, the planner's model) and the one with the
+      shortest predicted move, no reverse motion (≤ 1e-3 rad) and no overshoot (≤ 1e-3 rad) is chosen:
+      where JOINT3's deceleration reaction helps JOINT2 (moving against gravity) a later delay
+      shortens the move, where JOINT2 moves with gravity it makes JOINT2 overshoot.
 
     Returns ``{"delay3_s", "feasible", "reason", ...}`` (delay 0 when no reverse motion is predicted).
     """
@@ -503,9 +511,25 @@ def choose_delay3(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool =
     if s[1] * acc2 >= 0:
         return {**out, "delay3_s": 0.0, "feasible": True, "reason": "no reverse motion predicted", "T2_s": T2, "T3_s": T3}
     dv = abs(acc2) * t3s
-    delay = margin * dv / abs(a2)
-    feasible = delay + T3 <= T2
+    d_min = margin * dv / abs(a2)
+    d_max = T2 - T3
+    feasible = d_min <= d_max
+    delay = d_min
+    tried = []
+    if feasible and refine:
+        best = (math.inf, d_min)
+        for d in np.linspace(d_min, d_max, candidates):
+            m = metrics(reference_run(p, load=load, gravity=gravity, targets=targets, delay3=float(d),
+                                      duration=max(T2 + 0.25, 0.6), record_every=10, velocity="measured",
+                                      switch="cdot"))
+            ok = abs(m["joint2_min_position"]) <= 1e-3 and max(m["overshoot"]) <= OVERSHOOT_CRITERION_RAD
+            score = m["move_time_s"] if ok and math.isfinite(m["move_time_s"]) else math.inf
+            tried.append({"delay3_s": float(d), "predicted_move_time_s": m["move_time_s"], "ok": bool(ok)})
+            if score < best[0]:
+                best = (score, float(d))
+        delay = best[1]
     return {**out, "delay3_s": float(delay), "feasible": bool(feasible), "T2_s": T2, "T3_s": T3,
+            "d_min_s": float(d_min), "d_max_s": float(d_max), "candidates": tried,
             "reason": "delay + T3 ≤ T2: the move is not lengthened" if feasible else
             "delay + T3 > T2: removing the reverse motion would lengthen the move"}
 
