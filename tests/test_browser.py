@@ -70,6 +70,7 @@ def page(chromium, tmp_path_factory):
     root = tmp_path_factory.mktemp("browser")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("MJARM_ERRATA", str(root / "no_errata"))
+        mp.setattr(report, "load_systems", dict)          # the fake only: no real system is imported
         registry.experiment(SYS, "media", title="fake media", reproduces="Fig. 1",
                             source="seed 998 (Fake 2001)", quick=True)(fake_with_media)
         try:

@@ -286,3 +286,13 @@ def test_real_errata_files_parse():
     for doc in report.load_errata(d):
         assert doc["ids"], f"docs/errata/{doc['file']} has no '## <ID>: title' heading"
     assert len(report.load_errata(d)) == len(files)
+
+
+def test_grouping_by_source_document():
+    """Experiments citing one seed with and without the author are one section, headed by the fuller one."""
+    recs = [{"experiment": "b.x", "system": "b", "source": "seed 007"},
+            {"experiment": "a.y", "system": "a", "source": "seed 007 (Author 1999)"},
+            {"experiment": "c.z", "system": "c", "source": "seed 010"}]
+    groups = report._groups({"experiments": recs})
+    assert [(h, [s for s, _ in st]) for h, st in groups] == [("seed 007 (Author 1999)", ["a", "b"]),
+                                                            ("seed 010", ["c"])]

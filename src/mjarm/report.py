@@ -582,12 +582,26 @@ def fmt(v) -> str:
     return str(v)
 
 
+def _source_key(source: str) -> str:
+    """The document a source string names: ``"seed 004 (X 1990)"`` and ``"seed 004"`` are one document."""
+    m = re.match(r"\s*(seed\s+\d+)", source, re.IGNORECASE)
+    return m.group(1).lower().replace("  ", " ") if m else source.strip()
+
+
 def _groups(doc: dict):
-    """Experiments grouped by source document, then by study (system), in a stable order."""
+    """Experiments grouped by source document, then by study (system), in a stable order.
+
+    Returns ``[(source heading, [(system, [experiment records])])]``; the heading is the longest of the
+    source strings the document's experiments give (the most complete citation).
+    """
     by_source: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    names: dict[str, set] = defaultdict(set)
     for rec in doc["experiments"]:
-        by_source[rec["source"]][rec["system"]].append(rec)
-    return [(src, [(s, by_source[src][s]) for s in sorted(by_source[src])]) for src in sorted(by_source)]
+        key = _source_key(rec["source"])
+        by_source[key][rec["system"]].append(rec)
+        names[key].add(rec["source"])
+    heading = {k: max(sorted(v), key=len) for k, v in names.items()}
+    return [(heading[k], [(s, by_source[k][s]) for s in sorted(by_source[k])]) for k in sorted(by_source)]
 
 
 def _entries_by_id(doc: dict) -> dict:
