@@ -21,8 +21,9 @@ import math
 import time
 from pathlib import Path
 
-import mujoco
-import numpy as np
+from .. import render as _render  # noqa: F401  (sets MUJOCO_GL=osmesa before mujoco is first imported)
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 from ..errors import ParameterError, check_finite_number
 from ..params import P, ParamSet
@@ -1008,6 +1009,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--saturate", action="store_true", help="limit the valve current to 15 mA")
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--exaggerate", type=float, default=1.0, help="bending exaggeration of the video only")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plots", default=None, metavar="DIR", help="write the time-history plot here")
+    p.add_argument("--video", default=None, metavar="FILE", help="render a physical run to an mp4 (OSMesa)")
 
 
 def _parse_gains(s: str):
