@@ -258,7 +258,9 @@ def test_dangling_errata_reference_is_reported(fakes, tmp_path, monkeypatch):
     empty.mkdir()
     monkeypatch.setenv("MJARM_ERRATA", str(empty))
     doc = _run(tmp_path / "rep", only=f"{SYS}.ok")
-    assert any(ERRATUM in p and "no docs/errata" in p for p in doc["summary"]["problems"])
+    assert doc["summary"]["problems"] == [f"errata {ERRATUM!r}, cited as the explanation of 1 quantity "
+                                          f"({SYS}.ok.explained), is defined by no '## <ID>: title' heading "
+                                          "in docs/errata/*.md"]
 
 
 def test_markdown_converter():

@@ -354,6 +354,7 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
     entries, experiments, crashed, problems = [], [], [], []
     counts = {s: 0 for s in STATUSES}
     seen = {}
+    dangling: dict[str, list] = defaultdict(list)
     for e in sorted(exps, key=lambda e: e.id):
         run = runs[e.id]
         rec = {"experiment": e.id, "system": e.system, "title": e.title, "reproduces": e.reproduces,
@@ -372,8 +373,7 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
             if st not in STATUSES:
                 problems.append(f"{entry['id']}: unknown status {st!r} (allowed: {', '.join(STATUSES)})")
             if st == "explained" and entry["errata"] not in errata_ids:
-                problems.append(f"{entry['id']}: status explained cites errata {entry['errata']!r}, "
-                                "which no docs/errata/*.md heading defines")
+                dangling[entry["errata"]].append(entry["id"])
             if entry["id"] in seen:
                 problems.append(f"comparison id {entry['id']} produced by both {seen[entry['id']]} and {e.id}")
             seen[entry["id"]] = e.id
@@ -392,6 +392,10 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
                    crossval=res["crossval"], metrics=res["metrics"], notes=res["notes"], miss=run["miss"],
                    log=run["log"])
         experiments.append(rec)
+    for eid, cids in sorted(dangling.items(), key=lambda kv: str(kv[0])):
+        problems.append(f"errata {eid!r}, cited as the explanation of {len(cids)} quantit"
+                        f"{'y' if len(cids) == 1 else 'ies'} ({', '.join(cids)}), is defined by no "
+                        "'## <ID>: title' heading in docs/errata/*.md")
     for mod, tb in sorted(import_errors.items()):
         crashed.append({"experiment": mod, "error": "system module failed to import: "
                         + tb.strip().splitlines()[-1]})
@@ -684,7 +688,8 @@ def write_markdown(doc: dict, out_dir: Path, errata: list) -> Path:
                     L += [f"> {n}", ""]
     L += ["## Cross-validation (largest MuJoCo-vs-analytic error per system)", ""]
     if doc["crossval"]:
-        L += ["| system | check | max error | tolerance | unit | within | experiment |", "|---|---|---|---|---|---|---|"]
+        L += ["| system | check | max error | tolerance | unit | within | experiment |",
+              "|---|---|---|---|---|---|---|"]
         for sysname, checks in doc["crossval"].items():
             for name, cv in checks.items():
                 L.append(f"| {sysname} | {name} | {fmt(cv['max_error'])} | {fmt(cv['tolerance'])} | {cv['unit']} "
