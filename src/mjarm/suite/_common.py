@@ -8,8 +8,6 @@ factories in a ``SUITE`` (:class:`dm_control.utils.containers.TaggedTasks`), as
 """
 from __future__ import annotations
 
-import collections
-
 import mujoco
 import numpy as np
 from dm_control.mujoco import engine, wrapper
@@ -68,12 +66,8 @@ class Physics(engine.Physics):
 
 
 class Task(base.Task):
-    """Task base: observation specs from the observation itself (named, float64) and a bounded action."""
-
-    def observation_spec(self, physics):
-        obs = self.get_observation(physics)
-        return collections.OrderedDict(
-            (k, specs.Array(np.shape(v), np.asarray(v).dtype, name=k)) for k, v in obs.items())
+    """Task base.  Observation specs are inferred by ``control.Environment`` from the observation (named,
+    float64 arrays), as in dm_control's suite, so ``flat_observation=True`` keeps working."""
 
 
 def bounded_action_spec(names, lo, hi) -> specs.BoundedArray:

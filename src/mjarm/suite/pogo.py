@@ -50,6 +50,7 @@ from . import _common
 
 DOMAIN = "pogo"
 SUITE = containers.TaggedTasks()
+RANDOMIZED_TASKS = ("balance",)     # initial state drawn from the task's random
 
 PHYSICS_TIMESTEP = 5e-4                          # s, the module's Euler step (run_recovery, mj_run)
 TIME_LIMIT = 4.0                                 # s, run_recovery's duration

@@ -1,0 +1,95 @@
+"""mjarm.suite consistency: the sources' controllers as policies reproduce the systems' own runs.
+
+Tolerance: **exact equality** (``np.array_equal``, not allclose).  The loop is the same computation
+in the same order: the environment's plant is the system's ``build()`` model, the policy is the
+unchanged controller class fed from the observation, the action goes through the same drive, and
+the control timestep is the loop's own (the physics step for the seed-000 curve follower, which
+evaluates its amplifier every integration step; Ts = 10 ms for the pogo's sampled law).  So every
+recorded signal — and therefore every metric computed from them — must be bit-identical; any
+reordering of floating-point operations (e.g. an extra voltage scaling, a different clock) fails.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from mjarm import suite  # noqa: E402
+from mjarm.suite import pogo as spogo  # noqa: E402
+from mjarm.suite import rectangular as srect  # noqa: E402
+from mjarm.suite import revolute as srev  # noqa: E402
+from mjarm.systems import pogo, rectangular, revolute  # noqa: E402
+
+MOVE_SIGNALS = ("t", "cr", "crdot", "r", "v", "current")
+CONTROLLER_SIGNALS = ("c", "cdot", "xdot", "km")      # the controller's own state; row 0 is before its first call
+
+
+def assert_moves_identical(env_move, run_move):
+    assert env_move.t.shape == run_move.t.shape
+    for k in MOVE_SIGNALS:
+        assert np.array_equal(getattr(env_move, k), getattr(run_move, k)), k
+    for k in CONTROLLER_SIGNALS:
+        assert np.array_equal(getattr(env_move, k)[1:], getattr(run_move, k)[1:]), k
+        assert np.all(np.isnan(getattr(env_move, k)[0]))
+
+
+# The payload variants are the same loop with a heavier plant; they run with ``-m slow`` (CI keeps one
+# consistency case per system under the fast-suite budget).
+@pytest.mark.parametrize("task,kw,limit", [
+    ("unit_step", {}, srect.UNIT_STEP_TIME_LIMIT),
+    pytest.param("payload_step", {"load": srect.PAYLOAD, "duration": 0.12}, srect.PAYLOAD_TIME_LIMIT,
+                 marks=pytest.mark.slow)])
+def test_rectangular_thesis_policy_reproduces_run(task, kw, limit):
+    env = suite.load("rectangular", task)
+    mv = srect.run_episode(env, srect.thesis_policy(env))
+    ref = rectangular.run(rectangular.AS_RUN, **kw)
+    assert mv.t[-1] == pytest.approx(limit, abs=1e-12)      # the documented episode length
+    assert mv.meta["discount"] == 1.0                       # ended by the time limit, not terminated
+    assert_moves_identical(mv, ref)
+    assert rectangular.metrics(mv) == rectangular.metrics(ref)
+    # and the move is the thesis' one (Fig. 6.2: "42 msec", y before z before x), not just equal
+    if task == "unit_step":
+        m = rectangular.metrics(mv)
+        assert m["axis_order"] == ["y", "z", "x"]
+        assert abs(m["move_time_s"] - 0.042) <= 1e-3
+
+
+@pytest.mark.parametrize("task,load", [("unit_step", 0.0),
+                                       pytest.param("payload_step", srev.PAYLOAD, marks=pytest.mark.slow)])
+def test_revolute_thesis_policy_reproduces_run(task, load):
+    env = suite.load("revolute", task)
+    mv = srev.run_episode(env, srev.thesis_policy(env))
+    ref = revolute.run(revolute.PUBLISHED, load=load)
+    assert mv.t[-1] == pytest.approx(srev.TIME_LIMIT, abs=1e-12)
+    assert_moves_identical(mv, ref)
+    assert revolute.metrics(mv) == revolute.metrics(ref)
+
+
+def test_pogo_balance_law_reproduces_run_recovery():
+    """States at every control instant (every Ts = 20 physics steps) are identical to run_recovery's.
+
+    ``recovery_metrics`` on the environment's trace (sampled at Ts) then equals the metrics of
+    run_recovery's trace subsampled at Ts exactly; against run_recovery's full-rate trace the event
+    times differ by less than one sample Ts (the environment only sees the control instants).
+    """
+    env = suite.load("pogo", "recover")
+    tr = spogo.run_episode(env, spogo.thesis_policy(env))
+    a0_deg = math.degrees(spogo.feasibility_angle(pogo.AS_RUN))
+    ref, _, _ = pogo.run_recovery(pogo.AS_RUN, a0_deg=a0_deg, duration=spogo.TIME_LIMIT)
+    every = int(round(pogo.AS_RUN.si("Ts") / spogo.PHYSICS_TIMESTEP))
+    assert every == 20
+    assert np.array_equal(tr.t, ref.t[::every])
+    assert np.array_equal(tr["x"], ref["x"][::every])
+    assert np.array_equal(tr["V"], ref["V"][::every])
+    sub = type(ref)(t=ref.t[::every], signals={k: v[::every] for k, v in ref.signals.items()}, units=ref.units)
+    kappa = pogo.AS_RUN.si("kappa")
+    m_env, m_full = pogo.recovery_metrics(tr, kappa), pogo.recovery_metrics(ref, kappa)
+    assert m_env == pogo.recovery_metrics(sub, kappa)
+    assert m_env["reached_upright"] and not m_env["fell"]
+    ts = pogo.AS_RUN.si("Ts")
+    for k in ("time_to_upright_s", "settle_time_1deg_s"):
+        assert abs(m_env[k] - m_full[k]) < ts, k
