@@ -87,6 +87,9 @@ _PARAMS = [
     P("y_trolley", 0.12, "m", 1, "m", "mjarm (beyond the excerpt)", "lateral offset of the load", lo=-0.5, hi=0.5),
 ]
 PUBLISHED = ParamSet("published", _PARAMS, description="seed 004 as printed (chs. 6-7)")
+#: one set: the excerpt has no program listing, so "as-run" = "published" (the readings that differ,
+#: e.g. the network numbers of eq 7.30, are options of the functions, not parameter values)
+PARAM_SETS = {"published": PUBLISHED}
 
 
 def derived(ps: ParamSet = PUBLISHED) -> dict:
@@ -314,33 +317,54 @@ class CentralizedController:
 
     def reset(self, model, data):
         d = derived(self.ps)
-        self.d = d
-        self.drive = DCMotorDrive(model, MOTORS)
-        self.enc = JointEncoders(model, MOTORS)
-        self.n = self.ps.si("n")
-        self.int_e = np.zeros(2)
+        ps, I = self.ps, self.inertia
+        self.n = n = ps.si("n")
+        self.R, self.b1 = ps.si("R"), d["b1"]
+        self.M, self.xm, self.ym = I["M"], I["xm"], I["ym"]
+        # the inertia matrix in wheel coordinates is constant (eqs 7.6-7.8): precompute it with the
+        # motor + gearbox (and wheel) inertias on the diagonal
+        Mphi, _ = ref.wheel_dynamics(np.zeros(2), M=I["M"], J=I["J"], R=self.R, b1=self.b1, xm=self.xm, ym=self.ym)
+        Mt = Mphi + (n**2 * d["Jmg"] + ps.si("I_wheel")) * np.eye(2)
+        self.m00, self.m01, self.m10, self.m11 = (float(x) for x in Mt.ravel())
+        enc = JointEncoders(model, MOTORS)
+        self.dl, self.dr = (int(k) for k in enc.dadr)
+        self.cl, self.cr = (int(model.actuator(mo).id) for mo in MOTORS)
+        self.al, self.ar = (int(model.actuator_actadr[model.actuator(mo).id]) for mo in MOTORS)
+        self.int_l = self.int_r = 0.0
         self.h = model.opt.timestep
         self.kpi = d["La"] * self.w_current
-        self.beta = np.array([self.ps.si("beta_L"), self.ps.si("beta_R")])
+        self.Ra, self.Kw, self.Km = d["Ra"], ps.si("Kw"), ps.si("Km")
+        self.bl, self.br, self.tc = ps.si("beta_L"), ps.si("beta_R"), ps.si("tau_c")
+        if abs(ps.si("Km") - ps.si("Kw")) > 0:
+            raise ParameterError("Km", ps.v("Km"), "equal to Kw (the dcmotor current is the activation unscaled)")
 
     def __call__(self, model, data):
-        n, d, ps = self.n, self.d, self.ps
-        phim = self.enc.rate(data)
-        phi = phim / n
-        rm, am = self.reference(data.time)          # motor-side speed and acceleration references
-        e = rm / n - phi
-        self.int_e += e * self.h
-        Mphi, tau_n = ref.wheel_dynamics(phi, M=self.inertia["M"], J=self.inertia["J"], R=ps.si("R"),
-                                         b1=d["b1"], xm=self.inertia["xm"], ym=self.inertia["ym"])
-        Mt = Mphi + (n**2 * d["Jmg"] + ps.si("I_wheel")) * np.eye(2)
-        tau_w = Mt @ (am / n + self.kv * e + self.ki * self.int_e) + tau_n
-        tau_m = tau_w / n
+        # plain floats: runs every physics step
+        n, R, b1 = self.n, self.R, self.b1
+        qv = data.qvel
+        pl, pr = qv[self.dl], qv[self.dr]                 # wheel speeds
+        (rl, rr), (al, ar) = self.reference(data.time)   # motor-side references
+        el, er = rl / n - pl, rr / n - pr
+        self.int_l += el * self.h
+        self.int_r += er * self.h
+        ul = al / n + self.kv * el + self.ki * self.int_l
+        ur = ar / n + self.kv * er + self.ki * self.int_r
+        # velocity-product torques tau_n (eq 7.7 with xm, ym): only the xm terms survive
+        v = R * (pr + pl) / 2
+        w = R * (pr - pl) / (2 * b1)
+        A_b = -self.M * self.xm * w * w
+        B_b = self.xm * self.M * w * v
+        tnl = R / 2 * (A_b - B_b / b1)
+        tnr = R / 2 * (A_b + B_b / b1)
+        tml = (self.m00 * ul + self.m01 * ur + tnl) / n
+        tmr = (self.m10 * ul + self.m11 * ur + tnr) / n
+        wl, wr = n * pl, n * pr
         if self.friction_ff:
-            tau_m = tau_m + ref.friction_torque(phim, viscous=self.beta, coulomb=ps.si("tau_c"), smooth=0.5)
-        ia_ref = tau_m / ps.si("Km")
-        ia = self.drive.current(data)
-        va = d["Ra"] * ia_ref + ps.si("Kw") * phim + self.kpi * (ia_ref - ia)
-        self.drive.apply(data, va)
+            tml += self.bl * wl + self.tc * math.tanh(wl / 0.5)
+            tmr += self.br * wr + self.tc * math.tanh(wr / 0.5)
+        il, ir = tml / self.Km, tmr / self.Km
+        data.ctrl[self.cl] = self.Ra * il + self.Kw * wl + self.kpi * (il - data.act[self.al])
+        data.ctrl[self.cr] = self.Ra * ir + self.Kw * wr + self.kpi * (ir - data.act[self.ar])
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -657,8 +681,10 @@ def run_loop(ps: ParamSet = PUBLISHED, *, controller: str = "2", sampled: bool =
     elif controller == "centralized":
         ctl = CentralizedController(ps, reference=reference.full,
                                     inertia=inertia or trolley_inertia(ps, with_trolley=trolley))
+    elif controller == "centralized-nominal":       # the model ignores the load (xm = ym = 0, robot alone)
+        ctl = CentralizedController(ps, reference=reference.full, inertia=trolley_inertia(ps, with_trolley=False))
     else:
-        raise ParameterError("controller", controller, "1, 2 or centralized")
+        raise ParameterError("controller", controller, "1, 2, centralized or centralized-nominal")
     enc = JointEncoders(model, MOTORS)
     drive = DCMotorDrive(model, MOTORS)
     sig = {"motor_speed": Signal(lambda m, d: enc.rate(d), "rad/s"),
@@ -921,8 +947,15 @@ def exp_ramp(ctx: ExperimentContext) -> ExperimentResult:
     res.metrics.update(cases=out, steady_error_linear=e_lin, steady_error_with_viscous=e_fric,
                        C2_linear_error_after_ramp=float(e2))
     _cmp(res, "ramp.C1", "§7.3, eq 7.22", "ramp error, controller 1, MuJoCo with friction (end of 0.5 s ramp)",
-         "rad/s", 1.0, out["C1/continuous/friction"]["error_end_of_up_ramp"], rtol=0.05,
-         note=f"bound of eq 7.22; linear prediction with the viscous friction of eq 6.9: {e_fric:.4f} rad/s")
+         "rad/s", 1.0, out["C1/continuous/friction"]["error_end_of_up_ramp"], atol=0.005, errata="E004-09",
+         note=f"bound of eq 7.22 (met with equality without friction); with the viscous friction of eq 6.9 the "
+              f"linear prediction is {e_fric:.4f} rad/s")
+    res.crossval["ramp_C1_vs_linear_with_viscous"] = {
+        "max_error": abs(out["C1/continuous/friction"]["error_end_of_up_ramp"] - e_fric), "tolerance": 0.01,
+        "unit": "rad/s"}
+    res.crossval["ramp_C2_frictionless_vs_linear"] = {
+        "max_error": abs(out["C2/continuous/frictionless"]["error_end_of_up_ramp"] - e2), "tolerance": 0.05,
+        "unit": "rad/s"}
     _cmp(res, "ramp.C2", "§7.3, eq 7.22", "ramp error, controller 2, MuJoCo with friction (end of 0.5 s ramp)",
          "rad/s", 1.0, out["C2/continuous/friction"]["error_end_of_up_ramp"], rtol=0.05, errata="E004-09",
          note=f"the lag networks cut the in-band gain 16x: linear prediction after 0.5 s {e2:.2f} rad/s")
@@ -933,10 +966,12 @@ def exp_ramp(ctx: ExperimentContext) -> ExperimentResult:
     return res
 
 
-def _lap_run(ps, controller, *, trolley=False, friction=True, lap=None, split=False, inertia=None):
+def _lap_run(ps, controller, *, trolley=False, friction=True, lap=None, split=False, inertia=None, timestep=None):
     lap = lap or ref.Lap(v=ps.si("v_lap"), acc=ps.si("acc_start"))
+    rec = 20 if timestep is None else max(1, int(round(20 * 1e-4 / timestep)))
     model, tr = run_loop(ps, controller=controller, reference=_motor_ref(ps, lap), duration=lap.duration,
-                         friction=friction, trolley=trolley, record_every=20, split=split, inertia=inertia)
+                         friction=friction, trolley=trolley, record_every=rec, split=split, inertia=inertia,
+                         timestep=timestep)
     return lap, model, tr
 
 
@@ -945,7 +980,12 @@ def _lap_errors(ps, lap, tr) -> dict:
     v, w, _, _ = lap(tr.t)
     b = tr["body"]
     x, y, th = ref.integrate_pose(tr.t, v, w)
+    # after the start: from the first straight's second half on (the start's ramp error has decayed)
+    late = tr.t >= lap.v / lap.acc + 0.5 * lap.straight / lap.v
     return {"max_abs_speed_error": float(np.abs(e).max()), "rms_speed_error": float(np.sqrt(np.mean(e**2))),
+            "max_abs_speed_error_after_start": float(np.abs(e[late]).max()),
+            "rms_speed_error_after_start": float(np.sqrt(np.mean(e[late] ** 2))),
+            "max_abs_w_error_after_start": float(np.abs(b[late, 4] - w[late]).max()),
             "max_abs_v_error": float(np.abs(b[:, 3] - v).max()), "max_abs_w_error": float(np.abs(b[:, 4] - w).max()),
             "final_position_error": float(math.hypot(b[-1, 0] - x[-1], b[-1, 1] - y[-1])),
             "max_position_error": float(np.hypot(b[:, 0] - x, b[:, 1] - y).max())}
@@ -1053,25 +1093,34 @@ def exp_trolley(ctx: ExperimentContext) -> ExperimentResult:
     t0 = time.perf_counter()
     ps = PUBLISHED
     res = ExperimentResult(f"{SYSTEM}.trolley", SYSTEM, "Towing an off-centre load", "§7.1-7.2 (beyond the excerpt)")
-    lap = ref.Lap(v=ps.si("v_lap"), acc=ps.si("acc_start"))
+    # a shorter lap than exp_lap and a 0.2 ms step (both controllers' bandwidths are <= 1500 rad/s):
+    # the five runs compare controllers with each other on the same model and step
+    lap = ref.Lap(v=ps.si("v_lap"), acc=ps.si("acc_start"), straight=0.6, radius=0.4)
+    h = 2e-4
     ti = trolley_inertia(ps)
     res.notes.append(f"Load {ps.v('m_trolley')} kg rigidly at ({ps.v('x_trolley')}, {ps.v('y_trolley')}) m on a "
                      f"frictionless skid: whole system M = {ti['M']:.1f} kg, J = {ti['J']:.2f} kg m^2, "
-                     f"xm = {ti['xm']:.3f} m, ym = {ti['ym']:.3f} m.")
+                     f"xm = {ti['xm']:.3f} m, ym = {ti['ym']:.3f} m.  Lap: {lap}; physics step {h * 1e3} ms.")
     runs = {}
     traces = {}
-    for label, c, trolley in (("alone/controller 2", "2", False), ("trolley/controller 2", "2", True),
-                              ("trolley/centralized", "centralized", True), ("alone/centralized", "centralized", False)):
+    cases = (("alone/controller 2", "2", False), ("trolley/controller 2", "2", True),
+             ("trolley/centralized", "centralized", True), ("trolley/centralized, load not modelled",
+                                                            "centralized-nominal", True),
+             ("alone/centralized", "centralized", False))
+    for label, c, trolley in cases:
         if ctx.quick and label.startswith("alone/centralized"):
             continue
-        _, _, tr = _lap_run(ps, c, trolley=trolley, lap=lap)
+        _, _, tr = _lap_run(ps, c, trolley=trolley, lap=lap, timestep=h)
         runs[label] = _lap_errors(ps, lap, tr)
         traces[label] = tr
     res.metrics["runs"] = runs
     res.metrics["trolley_inertia"] = ti
     a, t_, c = runs["alone/controller 2"], runs["trolley/controller 2"], runs["trolley/centralized"]
-    res.metrics["degradation_factor_speed_error"] = t_["max_abs_speed_error"] / a["max_abs_speed_error"]
-    res.metrics["centralized_over_decentralized_trolley"] = c["max_abs_speed_error"] / t_["max_abs_speed_error"]
+    k = "rms_speed_error_after_start"
+    res.metrics["degradation_factor_after_start"] = t_[k] / a[k]
+    res.metrics["centralized_over_decentralized_trolley"] = c[k] / t_[k]
+    res.crossval["centralized_trolley_vs_alone"] = {
+        "max_error": abs(c[k] - runs.get("alone/centralized", c)[k]), "tolerance": 0.1, "unit": "rad/s (rms)"}
     if ctx.plots:
         fig, ax = plots.new_figure(1, 2, figsize=(11, 4.2))
         v, w, _, _ = lap(next(iter(traces.values())).t)
@@ -1092,3 +1141,135 @@ def exp_trolley(ctx: ExperimentContext) -> ExperimentResult:
              "centralized inverse-dynamics controller (beyond the excerpt; cf. §7.1-7.2)")
     res.runtime_s = time.perf_counter() - t0
     return res
+
+
+# ----------------------------------------------------------------------------------------------------
+# CLI: mjarm run agv [--controller 1|2|centralized] [--sampled] [--scenario step|ramp|start|lap] ...
+# ----------------------------------------------------------------------------------------------------
+CONTROLLERS = ("1", "2", "centralized")
+SCENARIOS = ("step", "ramp", "start", "lap")
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", default="2", help="1 (eq 7.29) | 2 (eq 7.30) | centralized (inverse dynamics)")
+    p.add_argument("--sampled", action="store_true", help="run the speed loop at Ts = 50 ms (§7.3) instead of every step")
+    p.add_argument("--method", default="tustin", help="discretization of the sampled loop: " + ", ".join(ref.DISCRETIZATIONS))
+    p.add_argument("--delay", default="0", help="computation delay of the sampled loop in samples: 0 | 1")
+    p.add_argument("--scenario", default="step", help="step | ramp | start | lap")
+    p.add_argument("--amplitude", default="1.0", help="motor-speed step [rad/s] (scenario step)")
+    p.add_argument("--duration", default=None, help="simulated time [s] (default: scenario's)")
+    p.add_argument("--no-friction", action="store_true", help="switch eq 6.9 off")
+    p.add_argument("--trolley", action="store_true", help="tow the off-centre load (beyond the excerpt)")
+    p.add_argument("--set", action="append", default=None, metavar="NAME=VALUE", help="override a parameter (source units)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plots", default=None, metavar="DIR", help="write the time-history plot here")
+    p.add_argument("--video", default=None, metavar="FILE", help="render the run to an mp4 (OSMesa)")
+
+
+def _choice(name, value, allowed):
+    v = str(value)
+    if v not in allowed:
+        raise ParameterError(name, value, "one of " + ", ".join(allowed))
+    return v
+
+
+def run(args: argparse.Namespace) -> dict:
+    """Handler of ``mjarm run agv``: one scenario under one controller; returns the JSON object."""
+    from ..params import parse_assignments
+    controller = _choice("--controller", getattr(args, "controller", "2"), CONTROLLERS)
+    scenario = _choice("--scenario", getattr(args, "scenario", "step"), SCENARIOS)
+    method = _choice("--method", getattr(args, "method", "tustin"), ref.DISCRETIZATIONS)
+    delay = int(_choice("--delay", getattr(args, "delay", "0"), ("0", "1")))
+    sampled = bool(getattr(args, "sampled", False))
+    if sampled and controller == "centralized":
+        raise ParameterError("--sampled", True, "only with --controller 1 or 2 (the centralized loop runs every step)")
+    ps = PUBLISHED.replace(**parse_assignments(getattr(args, "set", None)))
+    amplitude = check_finite_number("--amplitude", getattr(args, "amplitude", 1.0), lo=-400.0, hi=400.0)
+    dur_arg = getattr(args, "duration", None)
+    friction = not getattr(args, "no_friction", False)
+    trolley = bool(getattr(args, "trolley", False))
+    if scenario == "step":
+        reference, default_dur = StepReference(amplitude), (0.4 if controller == "1" else 1.5)
+        if sampled:
+            default_dur = 2.0
+    elif scenario in ("ramp", "start"):
+        prof = (ref.Trapezoid(v=ps.si("v_start"), acc=ps.si("acc_start")) if scenario == "ramp"
+                else ref.StraightStart(v=ps.si("v_start"), acc=ps.si("acc_start")))
+        reference, default_dur = _motor_ref(ps, prof), prof.duration
+    else:
+        prof = ref.Lap(v=ps.si("v_lap"), acc=ps.si("acc_start"))
+        reference, default_dur = _motor_ref(ps, prof), prof.duration
+    duration = default_dur if dur_arg is None else check_finite_number("--duration", dur_arg, lo=0.0, hi=120.0, lo_open=True)
+    t0 = time.perf_counter()
+    model, tr = run_loop(ps, controller=controller, sampled=sampled, method=method, delay=delay, reference=reference,
+                         duration=duration, friction=friction, trolley=trolley, record_every=10,
+                         split=(scenario == "lap"))
+    wall = time.perf_counter() - t0
+    e = tr["reference"] - tr["motor_speed"]
+    b = tr["body"]
+    metrics = {"max_abs_speed_error": float(np.abs(e).max()), "final_speed_error": e[-1].tolist(),
+               "final_motor_speed": tr["motor_speed"][-1].tolist(), "peak_current": float(np.abs(tr["current"]).max()),
+               "peak_voltage": float(np.abs(tr["voltage"]).max()), "final_pose": b[-1, :3].tolist(),
+               "final_v": float(b[-1, 3]), "final_w": float(b[-1, 4]), "duration": duration, "wall_time": wall}
+    if scenario == "step" and amplitude != 0:
+        sm = ref.step_metrics(tr.t, tr["motor_speed"][:, 0], yfinal=amplitude)
+        metrics.update(overshoot_pct=sm.overshoot_pct, tr_0_100=sm.tr_0_100, ts_2pct=sm.ts_2pct)
+        if controller in ("1", "2") and not sampled:
+            metrics["max_diff_vs_linear"] = float(np.abs(tr["motor_speed"][:, 0] / amplitude
+                                                         - linear_prediction(ps, int(controller), tr.t)).max())
+    if scenario == "lap":
+        sp = tr["split"]
+        ms = tr["motor_speed"]
+        dt = np.diff(tr.t, prepend=tr.t[0])
+        metrics["efficiency"] = float(np.sum(np.sum(sp[:, 3] * ms, 1) * dt) / np.sum(np.sum(sp[:, 0] * ms, 1) * dt))
+        metrics["mean_abs_torque_share"] = {k: float(np.mean(np.abs(sp[:, i]))) for i, k in
+                                            enumerate(("total", "friction", "inertial", "traction"))}
+    out = {"system": SYSTEM, "params": ps.as_dict(),
+           "options": {"controller": controller, "sampled": sampled, "method": method, "delay": delay,
+                       "scenario": scenario, "friction": friction, "trolley": trolley},
+           "metrics": metrics,
+           "units": {"max_abs_speed_error": "rad/s", "final_speed_error": "rad/s", "final_motor_speed": "rad/s",
+                     "peak_current": "A", "peak_voltage": "V", "final_pose": "m, m, rad", "final_v": "m/s",
+                     "final_w": "rad/s", "duration": "s", "wall_time": "s", "overshoot_pct": "%", "tr_0_100": "s",
+                     "ts_2pct": "s", "max_diff_vs_linear": "fraction of the step", "efficiency": "-",
+                     "mean_abs_torque_share": "N m (motor side)"}}
+    plots_dir = getattr(args, "plots", None)
+    if plots_dir:
+        fig, ax = plots.new_figure(2, 1, figsize=(7, 6), sharex=True)
+        for j, side in enumerate(("left", "right")):
+            ax[0, 0].plot(tr.t, tr["motor_speed"][:, j], color=plots.AXIS_COLORS[j], label=f"{side} motor")
+            ax[0, 0].plot(tr.t, tr["reference"][:, j], "--", color=plots.AXIS_COLORS[j], lw=0.8, label=f"{side} reference")
+            ax[1, 0].plot(tr.t, tr["current"][:, j], color=plots.AXIS_COLORS[j], label=f"{side} current")
+        ax[0, 0].set_ylabel("motor speed [rad/s]")
+        ax[1, 0].set_ylabel("armature current [A]")
+        ax[1, 0].set_xlabel("t [s]")
+        ax[0, 0].legend(fontsize=7)
+        ax[1, 0].legend(fontsize=7)
+        ax[0, 0].set_title(f"agv: controller {controller}{' sampled' if sampled else ''}, {scenario}")
+        out["plots"] = [str(plots.save(fig, Path(plots_dir) / f"agv_run_{scenario}_{controller}.png"))]
+    video = getattr(args, "video", None)
+    if video:
+        from ..render import render_states
+        out["video"] = render_states(model, tr.t, _replay_qpos(model, tr), video, camera="overview",
+                                     time_scale=1.0, label=f"Agilino, {scenario}")
+    return out
+
+
+def summarize(out: dict) -> str:
+    m, o = out["metrics"], out["options"]
+    lines = [f"agv (seed 004): controller {o['controller']}{' sampled (' + o['method'] + ', delay ' + str(o['delay']) + ')' if o['sampled'] else ''}, "
+             f"scenario {o['scenario']}, friction {'on' if o['friction'] else 'off'}{', trolley' if o['trolley'] else ''}",
+             f"  max |speed error|   {m['max_abs_speed_error']:.4g} rad/s",
+             f"  final motor speeds  {m['final_motor_speed'][0]:.4g}, {m['final_motor_speed'][1]:.4g} rad/s",
+             f"  peak current        {m['peak_current']:.4g} A   peak voltage {m['peak_voltage']:.4g} V"]
+    if "overshoot_pct" in m:
+        lines.append(f"  overshoot {m['overshoot_pct']:.3g} %  tr(0-100%) {m['tr_0_100']:.4g} s  ts(2%) {m['ts_2pct']:.4g} s")
+    if "max_diff_vs_linear" in m:
+        lines.append(f"  max |MuJoCo - linear| {m['max_diff_vs_linear']:.3g} of the step")
+    if "efficiency" in m:
+        lines.append(f"  transmission efficiency over the lap {m['efficiency']:.2%}")
+    return "\n".join(lines)
+
+
+register_system(System(name=SYSTEM, title="Differential-drive AGV 'Agilino': geared motors, friction, velocity loop",
+                       source=SRC, add_run_arguments=add_run_arguments, run=run, summarize=summarize))
