@@ -96,3 +96,20 @@ def test_free_swing_experiment_runs_quick():
     ids = {c.id: c for c in res.comparisons}
     assert ids["pogo.free_swing.f_dft_simulink"].errata == "E003-02"
     assert res.crossval["swing_alpha1_mujoco_vs_reference"]["max_error"] < 2e-3
+
+
+def test_sweep_adapter_rows_equal_the_feasibility_map():
+    """The `mjarm sweep pogo` adapter and feasibility_map run the same bisection: equal results."""
+    from mjarm.sweep import ChunkSpec
+    spec = ChunkSpec(system="pogo", params="as-run", sets=(), gravity=False, factors=("kappa", "mw"),
+                     run_ids=(0, 1), values=((5.0, 0.2), (9.0, 0.3)), metrics=("max_angle_deg", "fine_angle_deg"),
+                     options=(("volts", 24.0),), method="batch", nthread=2)
+    rows = P.SweepAdapter().run_chunk(spec)
+    for row, (k, m) in zip(rows, spec.values):
+        fm = P.feasibility_map(P.AS_RUN, volts=24.0, kappas=[k], mws=[m], fine_deg=0.05)
+        assert row["status"] == "ok"
+        assert row["max_angle_deg"] == fm["max_angle_deg"][0, 0]
+        assert row["fine_angle_deg"] == fm["fine_angle_deg"][0, 0]
+    bad = ChunkSpec(system="pogo", params="as-run", sets=(), gravity=False, factors=("mw",), run_ids=(0,),
+                    values=((-1.0,),), metrics=("max_angle_deg",), options=(), method="batch")
+    assert P.SweepAdapter().run_chunk(bad)[0]["status"] == "failed"

@@ -259,13 +259,28 @@ class GridRollout:
 
     def __init__(self, p: ParamSet, kappas, mws, *, timestep: float = 5e-4, nthread: int = 2,
                  chunk_s: float = 0.25):
-        from mujoco import rollout
         self.kappas = np.asarray(kappas, float)
         self.mws = np.asarray(mws, float)
         K, MW = np.meshgrid(self.kappas, self.mws, indexing="ij")
         self.K, self.MW = K, MW
         base = fast_spec(p, timestep=timestep)
-        self.models = [compile_spec(_respec(base, p, kappa=k, mw=m)) for k, m in zip(K.ravel(), MW.ravel())]
+        self._init([compile_spec(_respec(base, p, kappa=k, mw=m)) for k, m in zip(K.ravel(), MW.ravel())],
+                   timestep=timestep, nthread=nthread, chunk_s=chunk_s)
+
+    @classmethod
+    def from_params(cls, psets, *, timestep: float = 5e-4, nthread: int = 2, chunk_s: float = 0.25) -> "GridRollout":
+        """One model per ParamSet (any parameters may differ, the model structure is the same)."""
+        self = cls.__new__(cls)
+        self.kappas = np.array([q.si("kappa") for q in psets])
+        self.mws = np.array([q.si("mw") for q in psets])
+        self.K, self.MW = self.kappas, self.mws
+        self._init([compile_spec(fast_spec(q, timestep=timestep)) for q in psets], timestep=timestep,
+                   nthread=nthread, chunk_s=chunk_s)
+        return self
+
+    def _init(self, models, *, timestep, nthread, chunk_s) -> None:
+        from mujoco import rollout
+        self.models = models
         for m in self.models:
             m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
         m0 = self.models[0]
@@ -1061,6 +1076,80 @@ def summarize(out: dict) -> str:
             f"; fell: {m['fell']}; final angle {m['final_angle_deg']:.3f}°\n"
             f"  peak current {m['peak_current_A']:.2f} A, peak voltage {m['peak_voltage_V']:.1f} V, "
             f"peak motor speed {m['peak_motor_speed_rpm']:.0f} rpm")
+
+
+# ----------------------------------------------------------------------------------------------
+# Sweep adapter (the protocol of mjarm.sweep's system adapters) for `mjarm sweep pogo`
+# ----------------------------------------------------------------------------------------------
+class SweepAdapter:
+    """Feasibility sweeps: each row a parameter set (e.g. factors kappa, mw), metrics from the
+    appendix-A2 bisection run as batched MuJoCo rollouts over the whole chunk at once.
+
+    Metrics: ``max_angle_deg`` (bisection to ``accuracy`` deg, default the appendix's 0.5),
+    ``fine_angle_deg`` (continued to ``fine`` deg, default 0.05), ``inertia_ratio`` (Imc/Ipa).
+    Options: ``volts`` (default the set's V_feas), ``duration`` (2 s), ``accuracy``, ``fine``.
+    """
+
+    name = SYSTEM
+    METRICS = ("max_angle_deg", "fine_angle_deg", "inertia_ratio")
+    DEFAULT_METRICS = ("max_angle_deg", "fine_angle_deg", "inertia_ratio")
+    UNITS = {"max_angle_deg": "deg", "fine_angle_deg": "deg", "inertia_ratio": "-"}
+    OPTIONS = {"volts": float("nan"), "duration": FEAS_DURATION, "accuracy": 0.5, "fine": 0.05}
+
+    def base(self, params: str, sets: dict) -> ParamSet:
+        p = param_set(params)
+        return p.replace(label=p.name + "+set", **sets) if sets else p
+
+    def factor_names(self) -> tuple[str, ...]:
+        return tuple(AS_RUN)
+
+    def nominal(self, p: ParamSet, name: str) -> float:
+        return p.v(name)
+
+    def validate(self, factors, metrics) -> None:
+        for m in metrics:
+            if m not in self.METRICS:
+                raise ParameterError("--metric", m, "one of " + ", ".join(self.METRICS))
+
+    def method_for(self, factors) -> str:
+        return "batch"
+
+    def run_chunk(self, spec) -> list[dict]:
+        base = self.base(spec.params, dict(spec.sets))
+        opts = {**self.OPTIONS, **dict(spec.options)}
+        rows, ps = [], []
+        for rid, vals in zip(spec.run_ids, spec.values):
+            row = {"run_id": rid, **{m: math.nan for m in spec.metrics}, "status": "ok", "error": "", "steps": 0}
+            try:
+                ps.append(base.replace(**dict(zip(spec.factors, vals))))
+            except ParameterError as exc:
+                row.update(status="failed", error=str(exc))
+                ps.append(None)
+            rows.append(row)
+        live = [i for i, q in enumerate(ps) if q is not None]
+        if not live:
+            return rows
+        V = opts["volts"] if math.isfinite(opts["volts"]) else base.si("V_feas")
+        grid = GridRollout.from_params([ps[i] for i in live], nthread=max(1, spec.nthread))
+        try:
+            reaches = lambda a0: grid.min_angle(np.radians(a0), volts=V, duration=opts["duration"]) <= 0.0  # noqa: E731
+            n = len(live)
+            a, nsim = ref.bisect_max_angle(reaches, np.zeros(n), np.full(n, base.v("a_hi")), opts["accuracy"])
+            af = a
+            if "fine_angle_deg" in spec.metrics:
+                step = base.v("a_hi") / 2 ** nsim
+                af, _ = ref.bisect_max_angle(reaches, a, np.where(a > 0, a + step, step), opts["fine"])
+        finally:
+            grid.close()
+        per = grid.steps // max(1, len(live))
+        for j, i in enumerate(live):
+            q = ps[i]
+            vals = {"max_angle_deg": a[j], "fine_angle_deg": af[j],
+                    "inertia_ratio": float(inertia_ratio(q, q.si("mw")))}
+            for m in spec.metrics:
+                rows[i][m] = float(vals[m])
+            rows[i]["steps"] = int(per)
+        return rows
 
 
 register_system(System(name=SYSTEM, title="RoboPogo reaction-wheel inverted pendulum (seed 003)", source=SOURCE,
