@@ -163,12 +163,14 @@ class ErlsModel:
         load_inertia: ``"scaled"``: XIL of the printed 2.1151 kg run scaled by M_L/2.1151 (the
             program lists only that run's values); ``"point"``: a point mass at the tip.
         zeta: small-motion damping ratio; the program adds c·V̇ with c = 2ζω, ω = 2π·2 Hz (ch. IV.E).
+        consistent_inverse: REC with sqrt|P_s − P_L| instead of the program's sqrt|P_s − P_Lr|.
     """
 
     def __init__(self, load_kg: float, constants: ProgramConstants = ProgramConstants(), *,
                  quadrature: str = "dqg4", unit_length_arm: bool = True, load_inertia: str = "scaled",
-                 zeta: float = 0.0, shape: ShapeFunction | None = None):
+                 zeta: float = 0.0, shape: ShapeFunction | None = None, consistent_inverse: bool = False):
         c = self.c = constants
+        self.consistent_inverse = bool(consistent_inverse)
         self.shape = shape or ShapeFunction()
         self.load = float(load_kg)
         L = c.L
@@ -244,12 +246,18 @@ class ErlsModel:
 
     # -- hydraulics ------------------------------------------------------------------------------
     def required_current(self, torque, PL, thd, *, dt_fd: float | None = None) -> float:
-        """Subroutine REC (eq. 3.13): the valve current [mA] for ``torque``."""
+        """Subroutine REC (eq. 3.13): the valve current [mA] for ``torque``.
+
+        As run, the valve drop is taken at the *required* pressure, sqrt|P_s − P_Lr|; with
+        ``self.consistent_inverse`` at the present pressure, sqrt|P_s − P_L| (the exact one-step
+        inverse of 2.9-2.10; E002-09).
+        """
         c = self.c
         dt = c.DELT if dt_fd is None else dt_fd
         PLr = torque / (c.TE * c.DM)
         Q = c.DM * thd + c.CTM * PLr + c.VT * (PLr - PL) / (4.0 * c.BE * dt)
-        return Q / (c.KV * math.sqrt(abs(c.PS - PLr)))
+        drop = (c.PS - PL) if self.consistent_inverse else (c.PS - PLr)
+        return Q / (c.KV * math.sqrt(abs(drop)))
 
     def pressure_rate(self, current_mA, PL, thd) -> float:
         """Ṗ_L of eqs 2.9-2.10 as the program codes it (sqrt(P_s − P_L) for both flow directions)."""

@@ -802,6 +802,21 @@ def exp_thesis_tables(ctx: ExperimentContext) -> ExperimentResult:
         except (FloatingPointError, ValueError, OverflowError) as exc:
             eq[f"kp{kp:g}"] = str(exc)
     r.metrics["table5_4.233kg_from_model_equilibrium"] = eq
+    # ... and with REC's valve drop taken at the present pressure (the mechanism of E002-09)
+    ci = {}
+    m4c = erls.ErlsModel(4.233, consistent_inverse=True)
+    for (kv, kp) in GAINS:
+        rr = erls.simulate_thesis(m4c, kv=kv, kp=kp, method="rk4")
+        ci[f"kp{kp:g}"] = float(np.max(np.abs(rr.torque_req)))
+    ci["planned_kp16"] = float(np.max(np.abs(erls.simulate_thesis(m4c, kv=8.0, kp=16.0, method="rk4",
+                                                                  input="planned").torque_req)))
+    r.metrics["table5_4.233kg_consistent_inverse"] = ci
+    # the planned input's torque reduction where the program runs (2.115 kg, Kp = 16)
+    st, pl = thesis_run(2.115, 8.0, 16.0), thesis_run(2.115, 8.0, 16.0, input="planned")
+    r.metrics["planned_vs_step_2.115kg_kp16"] = {"step": float(np.max(np.abs(st.torque_req))),
+                                                 "planned": float(np.max(np.abs(pl.torque_req))),
+                                                 "settling_step_s": erls.settling_time(st.t, st.phi, 1.0, relative_to=1.0),
+                                                 "settling_planned_s": erls.settling_time(pl.t, pl.phi, 1.0, relative_to=1.0)}
     r.metrics["model_static_deflection_m"] = {f"{ld:g}": erls.ErlsModel(ld).static_deflection() for ld in LOADS}
     r.notes.append("Table 4's numbers and Table 3's second row are lost in the OCR; ours are in metrics.")
     if ctx.plots:
@@ -976,6 +991,11 @@ def exp_new_controller(ctx: ExperimentContext) -> ExperimentResult:
         unshaped = run_physical(load, controller="shaped", target=1.0, shaping=False)
         met["residual_unshaped_rad"] = motion_metrics(unshaped.t, unshaped.phi, 1.0,
                                                       after=unshaped.meta["move_end"])["residual_after_move_rad"]
+        th = run_physical(load, controller="thesis", kv=8.0, kp=16.0, duration=5.0, saturate=True)
+        met["thesis_controller_same_plant"] = {
+            "final_phi_rad": float(th.phi[-1]), "peak_current_mA": float(np.max(np.abs(th.current))),
+            "max_abs_V_m": float(np.max(np.abs(th.V))), "diverged_at": th.diverged_at,
+            **motion_metrics(th.t, th.phi, 1.0, after=1.0)}
         r.metrics[f"{load:g}kg"] = met
         r.add(_cmp(f"new.peak_current.{load:g}kg", "goal (issue 5)", f"peak current, {load:g} kg", "mA", [0.0, 15.0],
                    met["peak_current_mA"]))
