@@ -77,7 +77,7 @@ del _d, _t, _c
 def test_all_tasks_lists_every_landed_domain():
     """ALL_TASKS holds the seed-000 arms and the pogo (their system modules have landed)."""
     domains = {d for d, _ in TASKS}
-    assert {"rectangular", "revolute", "pogo"} <= domains
+    assert {"rectangular", "revolute", "pogo", "flexible"} <= domains
     assert ("rectangular", "unit_step") in TASKS and ("rectangular", "payload_step") in TASKS
     assert set(suite.TASKS_BY_DOMAIN) == domains
     assert len(set(TASKS)) == len(TASKS)
@@ -244,6 +244,19 @@ def test_physics_copy_keeps_accessors():
     c = env.physics.copy()
     np.testing.assert_array_equal(c.armature_current(), env.physics.armature_current())
     np.testing.assert_array_equal(c.motor_angle(), env.physics.motor_angle())
+
+
+def test_flexible_copy_carries_the_pressure():
+    """The load pressure lives in the hydraulic drive, not in MjData: Physics.copy must copy it, unshared."""
+    env = suite.load("flexible", "move")
+    env.reset()
+    for _ in range(5):
+        env.step(np.array([15.0]))
+    c = env.physics.copy()
+    np.testing.assert_array_equal(c.load_pressure(), env.physics.load_pressure())
+    c.set_valve_current([-15.0])
+    c.step(3)
+    assert c.load_pressure()[0] != env.physics.load_pressure()[0]
 
 
 def test_runaway_terminates_with_discount_zero():

@@ -19,10 +19,11 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from mjarm import suite  # noqa: E402
+from mjarm.suite import flexible as sflex  # noqa: E402
 from mjarm.suite import pogo as spogo  # noqa: E402
 from mjarm.suite import rectangular as srect  # noqa: E402
 from mjarm.suite import revolute as srev  # noqa: E402
-from mjarm.systems import pogo, rectangular, revolute  # noqa: E402
+from mjarm.systems import flexible, pogo, rectangular, revolute  # noqa: E402
 
 MOVE_SIGNALS = ("t", "cr", "crdot", "r", "v", "current")
 CONTROLLER_SIGNALS = ("c", "cdot", "xdot", "km")      # the controller's own state; row 0 is before its first call
@@ -93,3 +94,30 @@ def test_pogo_balance_law_reproduces_run_recovery():
     ts = pogo.AS_RUN.si("Ts")
     for k in ("time_to_upright_s", "settle_time_1deg_s"):
         assert abs(m_env[k] - m_full[k]) < ts, k
+
+
+FLEX_PREFIX_S = 0.5       # 2500 physics steps: exact equality on a prefix implies it for any metric of that prefix
+
+
+@pytest.mark.parametrize("policy", ["shaped", "thesis"])
+def test_flexible_policies_reproduce_run_physical(policy):
+    """``legacy_step=False`` gives run_physical's timing (its controllers read the tip kinematics one step
+    old); then every recorded signal of the first 0.5 s is identical, for mjarm's shaped servo and for the
+    thesis' computed torque + inverse hydraulics."""
+    env = suite.load("flexible", "move", environment_kwargs={"time_limit": FLEX_PREFIX_S, "legacy_step": False})
+    pol = sflex.shaped_policy(env) if policy == "shaped" else sflex.thesis_policy(env)
+    run = sflex.run_episode(env, pol)
+    ref = flexible.run_physical(0.0, controller=policy, duration=FLEX_PREFIX_S)
+    for k in ("t", "theta", "V", "phi", "current", "torque", "PL", "qpos"):
+        assert np.array_equal(getattr(run, k), getattr(ref, k)), k
+
+
+@pytest.mark.slow
+def test_flexible_shaped_full_move_metrics():
+    """The whole 5 s episode (FINTIM) under the shaped servo: motion_metrics equal run_physical's exactly."""
+    env = suite.load("flexible", "move", environment_kwargs={"legacy_step": False})
+    run = sflex.run_episode(env, sflex.shaped_policy(env))
+    ref = flexible.run_physical(0.0, controller="shaped", duration=sflex.TIME_LIMIT)
+    assert abs(run.t[-1] - sflex.TIME_LIMIT) < 1e-9
+    end = ref.meta["move_end"]
+    assert flexible.motion_metrics(run.t, run.phi, 1.0, after=end) == flexible.motion_metrics(ref.t, ref.phi, 1.0, after=end)
