@@ -819,9 +819,10 @@ def exp_moves23(ctx: ExperimentContext) -> ExperimentResult:
             res.metrics[f"critical_load.{name}"] = cr
             _cmp(res, f"{name}.critical_load", f, f"load at which {name} starts overshooting", "oz·s²/in",
                  list(loads), cr["critical_load"], note="see E000-V09. " + cr["criterion"])
-            mv = run(PUBLISHED, gravity=True, load=loads[1], targets=tg, duration=0.8)
+            ld_over = round(cr["bracket"][1] + 0.005, 4) if cr["critical_load"] is not None else loads[1]
+            mv = run(PUBLISHED, gravity=True, load=ld_over, targets=tg, duration=0.8)
             os_ = metrics(mv)["overshoot"]
-            _cmp(res, f"{name}.overshooting_joint", f, f"the joint that overshoots first at load {loads[1]} "
+            _cmp(res, f"{name}.overshooting_joint", f, f"the joint that overshoots first (ours at load {ld_over}) "
                  f"(thesis: JOINT{joint + 1})", "joint index", joint + 1, int(np.argmax(os_)) + 1, atol=0,
                  note=f"overshoot per joint {np.round(os_, 4).tolist()} rad; see E000-V09")
     res.runtime_s = time.perf_counter() - t0
