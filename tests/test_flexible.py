@@ -135,6 +135,39 @@ def test_inverse_hydraulics_is_the_one_step_inverse_up_to_its_sqrt_mismatch():
     assert (P1 - PLr) / (PLr - PL) == pytest.approx(0.0826, abs=5e-4)
 
 
+@pytest.mark.parametrize("load", [0.0, 2.115, 4.233])
+def test_mujoco_twin_matches_the_erls_equations_at_random_states(load):
+    """MuJoCo's qacc of the twin (point mass on a slide + program gravity as qfrc_applied) equals
+    eqs 2.1-2.2 at random states (double-precision round-off, 1e-12 relative)."""
+    me = erls.ErlsModel(load, zeta=0.3)
+    m = fx.erls_twin_spec(me).compile()
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        th, thd, V, Vd, T = (rng.uniform(-1, 1), rng.uniform(-2, 2), rng.uniform(-0.2, 0.2), rng.uniform(-1, 1),
+                             rng.uniform(-100, 100))
+        d.qpos[:], d.qvel[:], d.ctrl[0] = [th, V], [thd, Vd], T
+        d.qfrc_applied[:] = fx.erls_twin_gravity(me, th, V)
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(d.qacc, me.accelerations(th, thd, V, Vd, T), rtol=1e-12, atol=1e-12)
+
+
+def test_mujoco_twin_trajectory_equals_the_reference():
+    """Same RK4 scheme, controller evaluated at every stage (mjcb_control): identical to 1e-12 rad."""
+    t, phi = fx.run_erls_twin(2.115, kv=4.0, kp=4.0, duration=1.0)
+    ref = erls.simulate_thesis(erls.ErlsModel(2.115), kv=4.0, kp=4.0, method="rk4", dt=0.001,
+                               hydraulics=False, duration=1.0)
+    assert np.max(np.abs(phi - ref.phi)) < 1e-12
+
+
+def test_4233kg_divergence_comes_from_rec_valve_drop():
+    """E002-09: the as-run 4.233 kg step diverges; with REC's drop at the present pressure it is bounded."""
+    with pytest.raises((FloatingPointError, ValueError, OverflowError)):
+        erls.simulate_thesis(erls.ErlsModel(4.233), kv=8.0, kp=16.0, method="rk4")
+    run = erls.simulate_thesis(erls.ErlsModel(4.233, consistent_inverse=True), kv=8.0, kp=16.0, method="rk4")
+    assert np.all(np.isfinite(run.phi)) and abs(run.phi[-1] - 1.0) < 0.02
+
+
 # ---------------------------------------------------------------------------------------------
 # Euler-Bernoulli reference
 # ---------------------------------------------------------------------------------------------

@@ -643,6 +643,84 @@ def erls_zeros(load_kg: float) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------
+# MuJoCo twin of the thesis' low-order ERLS model
+# ---------------------------------------------------------------------------------------------
+def erls_twin_spec(model_erls: erls.ErlsModel, *, timestep: float = 0.006) -> mujoco.MjSpec:
+    """The program's 2-DOF ERLS model as MuJoCo bodies.
+
+    A point mass m = Mnn = ρA∫ψ² + M_L on a slide joint ``V`` (normal to the link, stiffness Kn₀,
+    damping c) at x_c = Mqn/Mnn on a hub body with inertia J₀ = Mqq(0) − m x_c² about the hinge
+    ``theta``.  This reproduces Mqq(V) = Mqq(0) + Mnn V², Mqn = m x_c, Mnn, the Coriolis term
+    2 Mnn V V̇ θ̇ and the centrifugal term Mnn θ̇² V of eqs 2.1-2.2 exactly.  Gravity is off in
+    MuJoCo; the program's gravity generalized forces are applied through ``qfrc_applied``
+    (:func:`erls_twin_gravity`), because the ψ-weighted moments (∫ψ, Λ₂) differ from a point mass's.
+    """
+    m = model_erls
+    Mqq0, Mqn, _, Mnn, _, _, _ = m.terms(0.0, 0.0, 0.0, 0.0)
+    xc = Mqn / Mnn
+    J0 = Mqq0 - Mnn * xc * xc
+    eps_I = 1e-10
+    spec = mujoco.MjSpec()
+    spec.modelname = "flexible_erls_twin"
+    spec.option.timestep = timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    spec.option.gravity = [0, 0, 0]
+    spec.compiler.degree = False
+    hub = spec.worldbody.add_body(name="erls_hub")
+    hub.add_joint(name="theta", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, -1, 0])
+    hub.mass = 1.0
+    hub.ipos = [0, 0, 0]
+    hub.inertia = [J0 - eps_I, J0 - eps_I, J0 - eps_I]
+    hub.explicitinertial = True
+    tip = hub.add_body(name="erls_mass", pos=[xc, 0, 0])
+    tip.add_joint(name="V", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1], stiffness=m.K0,
+                  damping=m.damping)
+    tip.mass = Mnn
+    tip.ipos = [0, 0, 0]
+    tip.inertia = [eps_I, eps_I, eps_I]
+    tip.explicitinertial = True
+    spec.add_actuator(name="torque", target="theta", trntype=mujoco.mjtTrn.mjTRN_JOINT, gear=[1, 0, 0, 0, 0, 0])
+    spec.add_key(name="home", qpos=[0.0, 0.0], qvel=[0.0, 0.0], ctrl=[0.0])
+    return spec
+
+
+def erls_twin_gravity(model_erls: erls.ErlsModel, th: float, V: float) -> np.ndarray:
+    """The program's gravity generalized forces (Q_θ, Q_V) at (θ, V), shape (2,)."""
+    m, G = model_erls, erls.G
+    c, s = math.cos(th), math.sin(th)
+    Qth = -G * c * (m.rhoA * m.Lam2 + m.load * m.c.L + m.MX) + G * s * V * (m.rhoA * m.I_psi + m.load)
+    QV = -G * c * (m.rhoA * m.I_psi + m.load)
+    return np.array([Qth, QV])
+
+
+def run_erls_twin(load_kg: float, *, kv: float, kp: float, target: float = 1.0, duration: float = 2.0,
+                  timestep: float = 0.001):
+    """Thesis controller (ideal torque) on the MuJoCo twin, evaluated at every RK4 stage through
+    ``mjcb_control`` (as the numpy reference evaluates it).  Returns (t, Φ) arrays."""
+    from ..sim import control_callback
+    me = erls.ErlsModel(load_kg)
+    model = erls_twin_spec(me, timestep=timestep).compile()
+    data = mujoco.MjData(model)
+    data.qpos[:] = [0.0, erls.table2_initial_deflection(load_kg)]
+    L = me.c.L
+
+    def cb(m, d):
+        th, V = d.qpos
+        thd, Vd = d.qvel
+        d.qfrc_applied[:] = erls_twin_gravity(me, th, V)
+        d.ctrl[0] = me.required_torque(th, thd, V, Vd, target, kv, kp)[0]
+
+    n = int(round(duration / timestep))
+    t, phi = np.empty(n + 1), np.empty(n + 1)
+    with control_callback(cb):
+        for k in range(n + 1):
+            t[k], phi[k] = data.time, data.qpos[0] + data.qpos[1] / L
+            if k < n:
+                mujoco.mj_step(model, data)
+    return t, phi
+
+
+# ---------------------------------------------------------------------------------------------
 # Experiments
 # ---------------------------------------------------------------------------------------------
 def _cmp(id_, figtab, quantity, unit, source_value, value, *, rtol=None, atol=None, errata=None, note=""):
@@ -844,6 +922,19 @@ def _plot_thesis_figs(ctx, r):
     ax[0, 0].legend()
     r.figure(save(fig, Path(ctx.out_dir) / "flexible_thesis_responses.png"),
              "Thesis model, 1 rad step: total angle and required current (cf. Figs 4.1-4.2, 4.12-4.13)")
+
+
+@experiment(SYSTEM, "erls_twin", title="MuJoCo twin of the thesis' ERLS model vs the numpy reference",
+            reproduces="eqs 2.1-2.2 (cross-validation)", source=S, quick=True, cost_s=2.0)
+def exp_erls_twin(ctx: ExperimentContext) -> ExperimentResult:
+    r = _result("erls_twin", "ERLS model in MuJoCo (point mass on a slide) vs numpy", "eqs 2.1-2.2")
+    for load in LOADS:
+        me = erls.ErlsModel(load)
+        t, phi = run_erls_twin(load, kv=4.0, kp=4.0, duration=2.0)
+        ref = erls.simulate_thesis(me, kv=4.0, kp=4.0, method="rk4", dt=0.001, hydraulics=False, duration=2.0)
+        r.crossval[f"phi_{load:g}kg"] = {"max_error": float(np.max(np.abs(phi - ref.phi))), "tolerance": 1e-9,
+                                         "unit": "rad"}
+    return r
 
 
 @experiment(SYSTEM, "beam_convergence", title="Physical arm: convergence of the rigid-segment chain vs "
