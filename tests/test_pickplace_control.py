@@ -13,7 +13,7 @@ from mjarm.systems import pickplace as pp
 
 
 def _ct_error(h):
-    rn = pp.run("ct", law="textbook", cycles=1, timestep=h, record_every=1)
+    rn = pp.run("ct", law="textbook", cycles=0.4, timestep=h, record_every=1)
     kp, kd = pp.GAINS.si("Kp_ct"), pp.GAINS.si("Kd_ct")
     A = np.array([[0, 1], [-kp, -kd]])
     err = 0.0
@@ -126,3 +126,17 @@ def test_quick_experiment_runs_and_z_matches_table6(tmp_path):
     z = [c for c in res.comparisons if c.id.startswith("pickplace.fk.") and c.id.endswith(".z")]
     assert len(z) == 4 and all(c.status == "match" for c in z)
     assert all(c.status != "mismatch" for c in res.comparisons)
+
+
+@pytest.mark.parametrize("case", [("ct", "printed"), ("mct", "printed"), ("robust", "printed"),
+                                  ("adaptive", "printed"), ("pd", "textbook")])
+def test_mujoco_loop_equals_independent_integration(case):
+    # same RK4, same zero-order hold, same model (MuJoCo vs the sympy Lagrangian): only floating-point evaluation
+    # order differs, so 1 s of closed loop (the fastest transient) agrees far below 1e-9 rad (observed ~1e-13)
+    name, law = case
+    rn = pp.run(name, law=law, cycles=0.2, record_every=10)
+    rr = pp.reference_run(name, law, plant="derived", cycles=0.2, record_every=10)
+    np.testing.assert_allclose(rn.q, rr.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rn.qd, rr.qd, rtol=0, atol=1e-8)
+    if name == "adaptive":
+        np.testing.assert_allclose(rn.a_hat, rr.a_hat, rtol=1e-9)

@@ -112,3 +112,18 @@ def printed_numeric(params: dict):
     def G(q):
         return np.asarray(fG(*q, 0, 0, 0, *pv), float).reshape(3)
     return M, C, G
+
+
+def printed_mcg(params: dict):
+    """fn(q, q̇) -> (M, C, G) of the printed eqs. 57-60 in one lambdified call (for integration)."""
+    s, src = symbolic(), printed()
+    from .pickplace_dynamics import PARAMS
+    a3 = sp.Symbol("a3", real=True)
+    args = (*s["q"], *s["qd"], *[s["p"][n] for n in PARAMS], a3)
+    f = sp.lambdify(args, (src["M"], src["C"], src["G"]), "numpy", cse=True)
+    pv = [float(params[n]) for n in PARAMS] + [float(params["a3"])]
+
+    def mcg(q, qd):
+        m, c, g = f(*q, *qd, *pv)
+        return np.asarray(m, float), np.asarray(c, float), np.asarray(g, float).reshape(3)
+    return mcg

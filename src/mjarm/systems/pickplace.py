@@ -397,6 +397,64 @@ def run(controller: str = "mct", *, law: str = "printed", payload: float | None 
                                           "cycles": cycles, "timestep": timestep, "e0": e0.tolist(), "ed0": ed0.tolist()})
 
 
+_REF_LAW = {("pd", "printed"): "pd", ("pd", "textbook"): "pd_gc", ("ct", "printed"): "pdplus",
+            ("ct", "textbook"): "ct", ("mct", "printed"): "slotine_li", ("robust", "printed"): "slotine_li",
+            ("adaptive", "printed"): "adaptive"}
+
+
+def reference_run(controller: str, law: str = "printed", *, plant: str = "derived", cycles: float | None = None,
+                  timestep: float = 1e-3, record_every: int = 10, p: ParamSet = PHYSICAL) -> Run:
+    """The same case integrated without MuJoCo (:func:`mjarm.reference.pickplace_control.integrate`).
+
+    ``plant="derived"``: the sympy model (must equal the MuJoCo run to round-off: same RK4, same hold);
+    ``plant="printed"``: the source's eqs. 57-60 as plant *and* as the controller's model (the wrong model
+    of the robustness case substituted into them), i.e. the source's own equations.  The adaptive case
+    has no printed-model variant (its printed regressor, eqs. 85-96, is incomplete: "similarly Y2, Y3, Y4").
+    """
+    from ..reference.pickplace_control import integrate
+    from ..reference.pickplace_source import printed_mcg
+    cycles = DEFAULT_CYCLES.get(controller, 6) if cycles is None else cycles
+    if (controller, law) not in _REF_LAW:
+        raise ParameterError("controller/law", f"{controller}/{law}", "a combination with a reference law")
+    rlaw = _REF_LAW[(controller, law)]
+    if plant == "derived":
+        true = ArmDynamics(dynamics_params(p))
+        plant_fn = true.mcg
+        model_fn = ArmDynamics(wrong_params(p)).mcg if controller == "robust" else plant_fn
+    elif plant == "printed":
+        if controller == "adaptive":
+            raise ParameterError("plant", plant, "'derived' for the adaptive case")
+        plant_fn = printed_mcg({**dynamics_params(p), "a3": p.si("a3")})
+        model_fn = printed_mcg({**wrong_params(p), "a3": p.si("a3")}) if controller == "robust" else plant_fn
+    else:
+        raise ParameterError("plant", plant, "'derived' or 'printed'")
+    traj = ref.Trajectory()
+    e0, ed0 = E0_ROBUST if controller == "robust" else E0_CT
+    g = GAINS.si
+    gains = {"pd": dict(kp=g("Kp_pd"), kd=g("Kd_pd")), "ct": dict(kp=g("Kp_ct"), kd=g("Kd_ct")),
+             "mct": dict(lam=g("lambda_mct"), kd=g("Kd_mct")), "robust": dict(lam=g("lambda_mct"), kd=g("Kd_mct")),
+             "adaptive": dict(lam=g("lambda_ad"), kd=g("Kd_ad"), gammas=[g(f"gamma{k}") for k in range(1, 5)])}[controller]
+    if controller == "pd":
+        q_star = Q_STAR if law == "printed" else ref.Q_START
+        q0, qd0 = q_star + e0, ed0
+        des = lambda t: (q_star, np.zeros(3), np.zeros(3))  # noqa: E731
+    else:
+        q_star = None
+        d0 = traj(0.0)
+        q0, qd0 = d0[0] + e0, d0[1] + ed0
+        des = traj
+    kw = {}
+    if controller == "adaptive":
+        kw = dict(regressor=ArmDynamics(dynamics_params(p)).regressor_fast, a0=[WRONG_MODEL.si(n) for n in ADAPTIVE])
+    r = integrate(plant_fn, rlaw, traj=traj, q0=q0, qd0=qd0, duration=5.0 * cycles, h=timestep, gains=gains,
+                  model=model_fn, q_star=q_star, record_every=record_every, **kw)
+    dd = [des(t) for t in r["t"]]
+    return Run(controller, law, r["t"], r["q"], r["qd"], np.array([d[0] for d in dd]), np.array([d[1] for d in dd]),
+               r["tau"], r["a_hat"], {"payload_plant": p.si("payload"), "payload_model": p.si("payload"),
+                                      "cycles": cycles, "timestep": timestep, "plant": plant,
+                                      "e0": list(e0), "ed0": list(ed0)})
+
+
 def metrics(rn: Run) -> dict:
     """Convergence times (bands :data:`BAND_POS`, :data:`BAND_VEL`), peak torques, last-cycle RMS errors."""
     last = rn.t >= rn.t[-1] - 5.0
@@ -676,11 +734,26 @@ def _controller_experiment(ctx, name: str, laws) -> ExperimentResult:
         rn = run(name, law=law, cycles=cycles)
         m = metrics(rn)
         res.metrics[law] = m
+        # cross-check: the same loop integrated without MuJoCo (first 2 s, same RK4 and hold)
+        rr = reference_run(name, law, plant="derived", cycles=0.4, record_every=10)
+        k = len(rr.t)
+        res.crossval[f"{law}_mujoco_vs_reference_q"] = {
+            "max_error": float(np.max(np.abs(rn.q[:k] - rr.q))), "tolerance": 1e-9, "unit": "rad"}
+        mp = None
+        if name != "adaptive" and not ctx.quick:
+            # the source's own equations (eqs. 57-60) as plant and model; 4 ms steps (h·38.7 1/s = 0.15 for the
+            # fastest closed-loop pole).  A last-exit time of a slowly decaying oscillation is sensitive to small
+            # amplitude changes: mct gave 20.1 s with 2 ms steps, 18.7 s with 4 ms (a half-period shift)
+            mp = metrics(reference_run(name, law, plant="printed", cycles=rn.meta["cycles"], timestep=4e-3,
+                                       record_every=1))
+            res.metrics[law]["printed_model"] = {k2: mp[k2] for k2 in ("t_conv_pos_s", "t_conv_vel_s", "t_conv_pos_5cm_s")}
         for key, sv, what in (("t_conv_pos_s", conv_pos, "position"), ("t_conv_vel_s", conv_vel, "velocity")):
             res.add(Comparison(id=f"pickplace.{name}.{law}.{key}", source=SOURCE, figure_or_table=fig,
                                quantity=f"convergence time of {what} ({law} law; band {BAND_POS:g} rad or rad/s)",
                                unit="s", source_value=sv, value=m[key], rtol=0.3, errata=_ERRATA_LAW[name],
-                               note="rtol 0.3: the source says 'about' and reads its figures by eye"))
+                               value_text_params=None if mp is None else mp[key],
+                               note="rtol 0.3: the source says 'about' and reads its figures by eye; "
+                                    "value_text_params: the same law on the source's printed M, C, G (eqs. 57-60)"))
         if ctx.plots:
             for pth in plot_run(rn, Path(ctx.out_dir), f"pickplace_{name}_{law}", f"seed 001 {fig}: {name}, {law} law"):
                 res.figure(pth, f"{name} ({law} law) on the MuJoCo model; cf. seed 001 {fig}")
