@@ -371,7 +371,9 @@ def inertia_ratio(p: ParamSet, mw):
     return c.tau * mm * c.Rr ** 2 / Ipa
 
 
-def _reference_reaches(p: ParamSet, K, MW, volts, duration, h=5e-4):
+def _reference_reaches(p: ParamSet, K, MW, volts, duration, h=1e-3):
+    """Vectorised RK4 of the report's equations (h = 1 ms: 1/10 of L/R; RK4's error ~h⁴ is far
+    below the bisection widths used; tested against DOP853)."""
     c = constants(p)
     mm = 2 * MW.ravel()
     Ipa = ((c.beta ** 2 + c.mu) * c.mr * c.l ** 2 + c.nu * c.mr * c.r ** 2 + c.me * c.l ** 2
