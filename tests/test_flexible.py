@@ -24,6 +24,17 @@ SHAPE_BC_ATOL = 1e-8
 ROUNDOFF = 1e-11
 
 
+def test_reference_constants_are_the_paramsets():
+    """The numpy reference's defaults are exactly the provenance-carrying ParamSets (defined once)."""
+    import dataclasses
+    assert fx.program_constants() == erls.ProgramConstants()
+    sf = erls.ShapeFunction()
+    for name, key in (("C1", "C1"), ("C2", "C2"), ("A1", "A1P"), ("A2", "A2P"), ("b1", "BETA1"), ("b2", "BETA2")):
+        assert getattr(sf, name) == fx.PROGRAM.v(key)
+    assert erls.G == fx.PROGRAM.v("G")
+    assert dataclasses.asdict(fx.hydraulic_params())["K"] == fx.PROGRAM.si("KV")
+
+
 # ---------------------------------------------------------------------------------------------
 # The program's shape function (App. B COMMON /FCDATA/, ch. II.C eqs 2.7-2.8)
 # ---------------------------------------------------------------------------------------------

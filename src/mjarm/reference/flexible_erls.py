@@ -52,6 +52,7 @@ import math
 import numpy as np
 
 G = 9.8066  # m/s², FORM: G(3,1) = -9.80660000000000
+DIVERGED = 1e3  # |θ|, |V|, |θ̇|, |V̇| beyond this (rad, m, rad/s, m/s): the run has diverged
 
 # 4-point Gauss-Legendre nodes/weights exactly as printed in IMSL DQG4 (App. B)
 _DQG4_C = (0.43056815579702629, 0.16999052179242813)
@@ -358,7 +359,7 @@ def simulate_thesis(model: ErlsModel, *, target: float = 1.0, kv: float = 2.0, k
         if delay:
             held = model.required_current(Treq, PL, thd)
         x = xn
-        if not np.all(np.isfinite(x)):
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x[:4])) > DIVERGED:
             raise FloatingPointError(f"thesis model diverged at t = {t[k]:.4g} s")
     return ThesisRun(t=t, **out)
 

@@ -60,6 +60,7 @@ PROGRAM = ParamSet("as-run", [
     P("ZI", 4.065e-10, "m^4", 1, "m^4", f"{S}, App. B XINIT 'ZI=4.065D-1' (OCR)",
       "reconstructed: two bars, 2·w·t³/12 = 4.0648e-10 m⁴ (E002-02)", lo_open=True),
     P("A", 6.17795e-4, "m^2", 1, "m^2", f"{S}, App. B XINIT A", "effective area; ρA = 4.8565 kg/m = H11(1,1)"),
+    P("H11", 4.856519, "kg/m", 1, "kg/m", f"{S}, App. B FORM H11(1,1) (= ρA; H11(1,2) = −ρA/2, E002-03)"),
     P("XMR", 9.00011451, "kg", 1, "kg", f"{S}, App. B XINIT MR (rotor mass; enters nothing planar)"),
     P("XIR22", 0.02746713, "kg·m^2", 1, "kg·m^2", f"{S}, App. B FORM XIR(2,2)=XIR(3,3)",
       "rotor inertia about the hub axis = XIR(2,2)+XIR(3,3) = 0.05493426 kg·m²"),
@@ -95,6 +96,17 @@ TABLE2 = {0.0: 0.06111, 2.115: -0.14628, 4.233: -0.23155}                       
 TABLE5 = {0.0: (82.559, 84.041, 89.969), 2.115: (148.11, 155.64, 185.76), 4.233: (125.73, 139.68, 183.44)}
 TABLE6 = {"step": 183.41, "planned": 106.58}                                      # N·m, 4.233 kg, Kp=16
 SETTLING_TEXT = {1.0: 4.0, 4.0: 2.0, 16.0: 1.0}                                   # s, ch. IV.A
+
+
+def program_constants(p: ParamSet = PROGRAM, t1: ParamSet = TABLE1) -> erls.ProgramConstants:
+    """The reference's :class:`~mjarm.reference.flexible_erls.ProgramConstants` from the ParamSets
+    (the reference may not import mjarm; a test proves its defaults equal these)."""
+    return erls.ProgramConstants(
+        L=t1.si("L"), A=p.si("A"), rho=t1.si("rho"), E=t1.si("E"), ZI=p.si("ZI"),
+        rho_A_H11=p.si("H11"), Jr=2 * p.si("XIR22"), DM=p.si("DM"), TE=p.si("TE"),
+        CTM=p.si("CTM"), KV=p.si("KV"), PS=p.si("PS"), VT=p.si("VT"), BE=p.si("BE"), ITORQ=p.si("ITORQ"),
+        DELT=p.si("DELT"), ML_ref=p.si("ML"), MX_ref=p.si("MX"), Ixx_ref=p.si("IXX"), Iyy_ref=p.si("IYY"),
+        f_damp_hz=p.v("F_DAMP"))
 
 
 def hydraulic_params(p: ParamSet = PROGRAM) -> HydraulicParams:
