@@ -601,6 +601,80 @@ def exp_free_swing(ctx: ExperimentContext) -> ExperimentResult:
     return res
 
 
+def analytic_transition(c: ref.Constants, h: float):
+    """MuJoCo's one-step map about upright under Euler with actearly, from the analytic linear model.
+
+    i⁺ = e·i + (1−e)/R·(V − κ·Km·α̇2),  v⁺ = v + h·(G·q + b·i⁺),  q⁺ = q + h·v⁺,  e = exp(−h·R/L),
+    with G, b the position and current columns of :func:`mjarm.reference.pogo.linear_model`.
+    Returns (A_d, B_d) in the state order of ``mjd_transitionFD``: (α1, α2, α̇1, α̇2, i).
+    """
+    Ac, _ = ref.linear_model(c)
+    e = math.exp(-h * c.R / c.L)
+    ai = np.zeros(5)
+    ai[4], ai[3] = e, -(1 - e) / c.R * c.kappa * c.Km
+    bi = (1 - e) / c.R
+    Av = np.eye(5)[2:4] + h * (Ac[2:4, :4] @ np.eye(4, 5)) + h * np.outer(Ac[2:4, 4], ai)
+    Bv = h * Ac[2:4, 4] * bi
+    Ad = np.vstack([np.eye(5)[0:2] + h * Av, Av, ai])
+    Bd = np.concatenate([h * Bv, Bv, [bi]]).reshape(5, 1)
+    return Ad, Bd
+
+
+@experiment(SYSTEM, "crossval", title="MuJoCo vs the scipy reference: convergence with h, linearisation",
+            reproduces="seed 003 sec. 2.3 equations (cross-validation)", source=SOURCE, cost_s=8.0)
+def exp_crossval(ctx: ExperimentContext) -> ExperimentResult:
+    from .. import plots
+    t0 = time.perf_counter()
+    p = AS_RUN
+    c = constants(p)
+    res = ExperimentResult(f"{SYSTEM}.crossval", SYSTEM, "Cross-validation of the MuJoCo model",
+                           "seed 003 sec. 2.3 (equations of motion), appendix A2")
+    cases = {"swing_0V_160deg_3s": ([math.radians(160), 0, 0, 0, 0], 0.0, 3.0),
+             "full_24V_5deg_1s": ([math.radians(5), 0, 0, 0, 0], 24.0, 1.0)}
+    hs = [1e-3, 5e-4, 2.5e-4] if ctx.quick else [2e-3, 1e-3, 5e-4, 2.5e-4]
+    table = {}
+    for name, (x0, V, dur) in cases.items():
+        errs = []
+        for h in hs:
+            tr = mj_run(build(p, timestep=h), x0, duration=dur, volts=V)
+            xr = ref.integrate(c, x0, tr.t, volts=V)
+            errs.append(float(np.max(np.abs(tr["x"][:, 0] - xr[:, 0]))))
+        table[name] = errs
+        k = hs.index(5e-4)
+        res.crossval[f"{name}_max_alpha1_error_h0.5ms"] = {"max_error": errs[k],
+                                                           "tolerance": 1e-3 if V == 0 else 2e-2, "unit": "rad"}
+        res.crossval[f"{name}_error_ratio_per_halving"] = {
+            "max_error": float(max(abs(errs[i] / errs[i + 1] - 2.0) for i in range(len(errs) - 1))),
+            "tolerance": 0.2, "unit": "|ratio − 2| (first order)"}
+    worst = 0.0
+    for kappa, mw in ((8.0, 0.26), (4.0, 0.14), (10.0, 0.34)):
+        m = build(p, kappa=kappa, mw=mw)
+        d = mujoco.MjData(m)
+        set_state(m, d, [0.0] * 5)
+        A = np.zeros((5, 5))
+        B = np.zeros((5, 1))
+        mujoco.mjd_transitionFD(m, d, 1e-6, 1, A, B, None, None)
+        Ad, Bd = analytic_transition(constants(p, kappa=kappa, mw=mw), m.opt.timestep)
+        worst = max(worst, float(np.abs(A - Ad).max()), float(np.abs(B - Bd).max()))
+    res.crossval["transitionFD_vs_analytic_linear_model"] = {"max_error": worst, "tolerance": 1e-8, "unit": "-"}
+    res.metrics.update({"timesteps_s": hs, "max_alpha1_error_rad": table, "integrator": "euler",
+                        "why_euler": "dcmotor current exact under Euler/implicitfast, first order under RK4"})
+    if ctx.plots:
+        fig, axes = plots.new_figure(1, 1, figsize=(5.5, 4.0), title="largest α1 error, MuJoCo (Euler) vs DOP853")
+        ax = axes[0, 0]
+        for name, errs in table.items():
+            ax.loglog(hs, errs, marker="o", label=name)
+        ax.loglog(hs, [table["swing_0V_160deg_3s"][0] * h / hs[0] for h in hs], ":",
+                  color=plots.COLORS["reference"], label="∝ h")
+        ax.set_xlabel("timestep h [s]")
+        ax.set_ylabel("max |α1 − α1_ref| [rad]")
+        ax.legend()
+        res.figure(plots.save(fig, Path(ctx.out_dir) / "pogo_convergence.png"),
+                   "Convergence of the MuJoCo model to the reference of the report's equations (sec. 2.3)")
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
 @experiment(SYSTEM, "feasibility", title="Largest recoverable initial angle over gear ratio and wheel mass",
             reproduces="seed 003 sec. 2.1/2.4, figs 7-8, appendix A2", source=SOURCE, cost_s=30.0)
 def exp_feasibility(ctx: ExperimentContext) -> ExperimentResult:
