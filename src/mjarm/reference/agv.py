@@ -444,7 +444,8 @@ def ss_arrays(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 class Lap:
     """The lap used in place of the missing Fig 6.1: two straights joined by two half circles.
 
-    The robot starts from rest, accelerates at ``acc`` to ``v``; on entering each half circle the yaw
+    The robot starts from rest, accelerates at ``acc`` to ``v`` (within the first straight); the lap ends
+    back at the start point, moving at ``v``, after the second half circle.  On entering each half circle the yaw
     rate ramps linearly from 0 to v/radius over ``t_ramp`` (and back at the exit) so that the wheel
     speed references are continuous.  Each turn changes the heading by exactly pi.
     """
@@ -468,7 +469,7 @@ class Lap:
         turn = [(self.t_ramp, self.v, self.v, 0.0, wt), (t_hold, self.v, self.v, wt, wt),
                 (self.t_ramp, self.v, self.v, wt, 0.0)]
         return ([(t_acc, 0.0, self.v, 0.0, 0.0), (max(t_str - d_acc / self.v, 0.0), self.v, self.v, 0, 0)]
-                + turn + [(t_str, self.v, self.v, 0, 0)] + turn + [(d_acc / self.v, self.v, self.v, 0, 0)])
+                + turn + [(t_str, self.v, self.v, 0, 0)] + turn)
 
     @property
     def duration(self) -> float:
