@@ -1,0 +1,1066 @@
+"""Sweeps at scale: thousands of independent closed-loop runs, one tidy table.
+
+    mjarm sweep SYSTEM [--grid NAME=LO:HI:N ...] [--monte-carlo N --spread NAME=±10% ...]
+                       [--metric NAME ...] [--seed S] [--out DIR] [--workers N] [--scheduler ADDRESS]
+
+A sweep is a *design* (a full-factorial grid, or N Monte Carlo samples drawn uniformly from
+per-factor ranges with a seed), a system adapter that turns one row of the design into a
+parameter set and computes the requested metrics, and an *engine* that runs the rows in chunks:
+
+* ``batch``: in this process, each chunk one :class:`mujoco.batch.Batch` with the controller
+  vectorised in numpy (:mod:`mjarm.batch`), ``--workers`` MuJoCo threads;
+* ``processes``: a pool of ``--workers`` worker processes, each running whole chunks (batched);
+* ``dask``: a ``dask.distributed`` cluster, a ``LocalCluster`` of ``--workers`` single-threaded
+  worker processes on loopback by default, ``--scheduler ADDRESS`` to join a running one.
+
+A row's result depends on its own inputs only (the simulations of a batch are independent and
+bit-identical to a loop over one ``MjData`` each), so the table is identical, bit for bit, whichever
+engine and worker count ran it.  Factors a batch cannot vary per simulation (the controller's
+scalars K1, K2, K, Vsat, T, the pinion radius ...) fall back to the plain per-run loop of the system
+module (``method="serial"``), in the same chunks and engines.
+
+Output (``--out DIR``)::
+
+    DIR/sweep.json              the sweep's definition, fingerprint, status, summary
+    DIR/chunks/chunk-00000.parquet  one file per finished chunk (written atomically)
+    DIR/chunks/chunk-00000.json     its wall time, engine and host (not part of the table)
+    DIR/results.parquet         the whole table when complete (or .csv with --format csv)
+    DIR/plots/*.png             maps (grids), histograms and sensitivity ranking (Monte Carlo)
+
+Table: one row per run: ``run_id``, the factors (source units, as the ParamSet prints them),
+the metrics, ``status`` ("ok" | "failed"), ``error`` (the message: a bad parameter, a non-finite
+state saying when and where, a MuJoCo error) and ``steps`` (physics steps simulated).  A failed run
+is a result: it is recorded and the sweep goes on.  Rerunning with the same arguments and ``--out``
+resumes: the finished chunks are kept and not recomputed; a different sweep in the same directory
+is refused (ParameterError).
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import platform
+import re
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MjarmError, ParameterError, check_finite_number
+from .params import ParamSet, parse_assignments
+
+SCHEMA = "mjarm-sweep/1"
+ENGINES = ("auto", "batch", "processes", "dask")
+FORMATS = ("parquet", "csv")
+DEFAULT_CHUNK = 256
+
+
+# ==================================================================================================
+# Designs
+# ==================================================================================================
+@dataclasses.dataclass(frozen=True)
+class Factor:
+    """One swept input: a grid axis (``n`` levels from ``lo`` to ``hi``) or a uniform range."""
+
+    name: str
+    lo: float
+    hi: float
+    n: int = 0                 # grid levels (0 for a Monte Carlo range)
+    relative: float | None = None   # the ±fraction it came from (Monte Carlo), for the record
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class Design:
+    """A grid (the full product of the factors' levels, the first factor slowest) or Monte Carlo
+    (``n`` samples, each factor uniform on [lo, hi], from ``numpy.random.default_rng(seed)``:
+    one ``rng.random((n, k))`` draw, so sample i does not depend on the chunking)."""
+
+    kind: str                  # "grid" | "monte_carlo" | "cases"
+    factors: tuple[Factor, ...]
+    n: int = 0
+    seed: int = 0
+    cases: tuple[tuple[float, ...], ...] = ()
+
+    def table(self):
+        """The inputs, a pandas DataFrame with ``run_id`` and one float column per factor."""
+        import pandas as pd
+        names = [f.name for f in self.factors]
+        if self.kind == "grid":
+            levels = [np.linspace(f.lo, f.hi, f.n) for f in self.factors]
+            mesh = np.meshgrid(*levels, indexing="ij")
+            vals = np.stack([m.ravel() for m in mesh], axis=1) if levels else np.zeros((1, 0))
+        elif self.kind == "monte_carlo":
+            u = np.random.default_rng(self.seed).random((self.n, len(self.factors)))
+            lo = np.array([f.lo for f in self.factors])
+            hi = np.array([f.hi for f in self.factors])
+            vals = lo + u * (hi - lo)
+        elif self.kind == "cases":
+            vals = np.array(self.cases, float).reshape(len(self.cases), len(names))
+        else:
+            raise ParameterError("design", self.kind, "grid, monte_carlo or cases")
+        df = pd.DataFrame(vals, columns=names)
+        df.insert(0, "run_id", np.arange(len(df), dtype=np.int64))
+        return df
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "factors": [f.as_dict() for f in self.factors], "n": self.n,
+                "seed": self.seed, "cases": [list(c) for c in self.cases]}
+
+
+_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+
+
+def parse_grid(items: list[str]) -> list[Factor]:
+    """``["NAME=LO:HI:N", ...]`` -> grid factors (N ≥ 1 levels, LO ≤ HI, finite)."""
+    out = []
+    for item in items or []:
+        m = re.fullmatch(rf"\s*(\w+)\s*=\s*({_NUM})\s*:\s*({_NUM})\s*:\s*(\d+)\s*", item)
+        if not m:
+            raise ParameterError("--grid", item, "NAME=LO:HI:N (e.g. Kt=12.96:15.84:7)")
+        name, lo, hi, n = m.group(1), float(m.group(2)), float(m.group(3)), int(m.group(4))
+        check_finite_number(f"--grid {name} LO", lo)
+        check_finite_number(f"--grid {name} HI", hi)
+        if hi < lo:
+            raise ParameterError(f"--grid {name}", item, "LO <= HI")
+        if not 1 <= n <= 100000:
+            raise ParameterError(f"--grid {name} N", n, "an integer in [1, 100000]")
+        out.append(Factor(name, lo, hi, n))
+    return out
+
+
+def parse_spread(items: list[str], nominal: Callable[[str], float]) -> list[Factor]:
+    """``["NAME=±10%", "NAME=LO:HI"]`` -> Monte Carlo factors (uniform on the range).
+
+    ``±X%`` is relative to the base parameter set's value (``nominal(name)``), 0 < X < 100.
+    """
+    out = []
+    for item in items or []:
+        m = re.fullmatch(rf"\s*(\w+)\s*=\s*(?:±|\+-|\+/-)\s*({_NUM})\s*%\s*", item)
+        if m:
+            name, pct = m.group(1), float(m.group(2))
+            if not 0.0 < pct < 100.0:
+                raise ParameterError(f"--spread {name}", item, "±X% with 0 < X < 100")
+            v = nominal(name)
+            f = pct / 100.0
+            lo, hi = sorted((v * (1.0 - f), v * (1.0 + f)))
+            out.append(Factor(name, lo, hi, 0, f))
+            continue
+        m = re.fullmatch(rf"\s*(\w+)\s*=\s*({_NUM})\s*:\s*({_NUM})\s*", item)
+        if not m:
+            raise ParameterError("--spread", item, "NAME=±X% or NAME=LO:HI")
+        name, lo, hi = m.group(1), float(m.group(2)), float(m.group(3))
+        if hi < lo:
+            raise ParameterError(f"--spread {name}", item, "LO <= HI")
+        out.append(Factor(name, lo, hi))
+    return out
+
+
+# ==================================================================================================
+# System adapters
+# ==================================================================================================
+@dataclasses.dataclass(frozen=True)
+class ChunkSpec:
+    """Everything a worker needs to compute one chunk (picklable)."""
+
+    system: str
+    params: str                    # base parameter set name
+    sets: tuple[tuple[str, float], ...]   # fixed overrides (--set)
+    gravity: bool
+    factors: tuple[str, ...]
+    run_ids: tuple[int, ...]
+    values: tuple[tuple[float, ...], ...]
+    metrics: tuple[str, ...]
+    options: tuple[tuple[str, float], ...]
+    method: str                    # "batch" | "serial"
+    nthread: int = 1
+    index: int = 0
+
+
+class RectangularAdapter:
+    """The rectangular arm (seed 000): factors, metrics and the two ways to compute a chunk."""
+
+    name = "rectangular"
+    AXES = ("x", "y", "z")
+    MOVE_METRICS = ("move_time_s",) + tuple(f"settle_time_{a}_s" for a in "xyz") + \
+        tuple(f"overshoot_{a}_in" for a in "xyz") + tuple(f"steady_state_error_{a}_in" for a in "xyz")
+    METRICS = MOVE_METRICS + ("critical_load",)
+    DEFAULT_METRICS = ("move_time_s", "critical_load")
+    UNITS = {"move_time_s": "s", "critical_load": "oz·s²/in", **{f"settle_time_{a}_s": "s" for a in "xyz"},
+             **{f"overshoot_{a}_in": "in" for a in "xyz"}, **{f"steady_state_error_{a}_in": "in" for a in "xyz"}}
+    OPTIONS = {"duration": 0.08, "cl_duration": 0.12, "cl_lo": 0.0, "cl_hi": 2.0, "cl_tol": 0.005}
+
+    def __init__(self):
+        from .systems import rectangular as R
+        self.R = R
+
+    def base(self, params: str, sets: dict) -> ParamSet:
+        p = self.R.param_set(params)
+        return p.replace(label=p.name + "+set", **sets) if sets else p
+
+    def factor_names(self) -> tuple[str, ...]:
+        return tuple(self.R.AS_RUN) + ("load",)
+
+    def nominal(self, p: ParamSet, name: str) -> float:
+        return 0.0 if name == "load" else p.v(name)
+
+    def validate(self, factors: list[str], metrics: list[str]) -> None:
+        if "load" in factors and "critical_load" in metrics:
+            raise ParameterError("--metric", "critical_load",
+                                 "move metrics only when 'load' is a factor (the critical load bisects the load)")
+
+    def method_for(self, factors) -> str:
+        from .batch import RECT_BATCHABLE
+        return "batch" if all(f in RECT_BATCHABLE or f == "load" for f in factors) else "serial"
+
+    # -- a chunk --------------------------------------------------------------------------------
+    def run_chunk(self, spec: ChunkSpec) -> list[dict]:
+        base = self.base(spec.params, dict(spec.sets))
+        opts = {**self.OPTIONS, **dict(spec.options)}
+        rows, ps, loads = [], [], []
+        for rid, vals in zip(spec.run_ids, spec.values):
+            row = {"run_id": rid, **{m: math.nan for m in spec.metrics}, "status": "ok", "error": "", "steps": 0}
+            kv = dict(zip(spec.factors, vals))
+            load = kv.pop("load", 0.0)
+            try:
+                check_finite_number("load", load, lo=0.0, hi=100.0)
+                p = base.replace(**kv) if kv else base
+            except ParameterError as exc:
+                row.update(status="failed", error=str(exc))
+                p = None
+            rows.append(row)
+            ps.append(p)
+            loads.append(load)
+        live = [i for i, p in enumerate(ps) if p is not None]
+        if not live:
+            return rows
+        if spec.method == "batch":
+            self._batch(spec, opts, rows, ps, loads, live)
+        else:
+            self._serial(spec, opts, rows, ps, loads, live)
+        return rows
+
+    def _fill_move(self, row: dict, metrics, move_time, settle, over, sse) -> None:
+        vals = {"move_time_s": move_time}
+        for j, a in enumerate(self.AXES):
+            vals[f"settle_time_{a}_s"] = settle[j]
+            vals[f"overshoot_{a}_in"] = over[j]
+            vals[f"steady_state_error_{a}_in"] = sse[j]
+        for k in metrics:
+            if k in vals:
+                row[k] = float(vals[k])
+
+    def _batch(self, spec, opts, rows, ps, loads, live) -> None:
+        from .batch import RectangularBatch
+        rb = RectangularBatch([ps[i] for i in live], gravity=spec.gravity, nthread=spec.nthread)
+        failed: dict[int, str] = {}
+        steps = np.zeros(len(live), np.int64)
+        if any(m in self.MOVE_METRICS for m in spec.metrics):
+            rb.set_loads([loads[i] for i in live])
+            mv = rb.run_moves(duration=opts["duration"])
+            failed.update(mv.failed)
+            for j, i in enumerate(live):
+                if j not in mv.failed:
+                    self._fill_move(rows[i], spec.metrics, mv.move_time_s[j], mv.settle_time_s[j],
+                                    mv.overshoot[j], mv.steady_state_error[j])
+        if "critical_load" in spec.metrics:
+            ok = [j for j in range(len(live)) if j not in failed]
+            if ok:
+                sub = rb if len(ok) == len(live) else RectangularBatch(
+                    [ps[live[j]] for j in ok], gravity=spec.gravity, nthread=spec.nthread)
+                cl = sub.critical_load(lo=opts["cl_lo"], hi=opts["cl_hi"], tol=opts["cl_tol"],
+                                       duration=opts["cl_duration"])
+                for jj, j in enumerate(ok):
+                    if jj in cl["failed"]:
+                        failed[j] = cl["failed"][jj]
+                    else:
+                        rows[live[j]]["critical_load"] = float(cl["critical_load"][jj])
+                if sub is not rb:
+                    steps[ok] += sub.sim_steps
+        steps += rb.sim_steps
+        for j, i in enumerate(live):
+            rows[i]["steps"] = int(steps[j])
+            if j in failed:
+                rows[i].update(status="failed", error=failed[j], **{m: math.nan for m in spec.metrics})
+
+    def _serial(self, spec, opts, rows, ps, loads, live) -> None:
+        R = self.R
+        for i in live:
+            p, row = ps[i], rows[i]
+            try:
+                steps = 0
+                if any(m in self.MOVE_METRICS for m in spec.metrics):
+                    h = R.MUJOCO_TIMESTEP
+                    mv = R.run(p, load=loads[i], gravity=spec.gravity, duration=opts["duration"])
+                    ms = R.metrics(mv)
+                    steps += int(round(opts["duration"] / h))
+                    self._fill_move(row, spec.metrics, ms["move_time_s"], ms["settle_time_s"], ms["overshoot"],
+                                    ms["steady_state_error"])
+                if "critical_load" in spec.metrics:
+                    cl = R.critical_load(p, gravity=spec.gravity, lo=opts["cl_lo"], hi=opts["cl_hi"],
+                                         tol=opts["cl_tol"], duration=opts["cl_duration"])
+                    steps += (cl["evaluations"] + 1) * int(round(opts["cl_duration"] / R.MUJOCO_TIMESTEP))
+                    row["critical_load"] = math.nan if cl["critical_load"] is None else float(cl["critical_load"])
+                row["steps"] = steps
+            except MjarmError as exc:
+                row.update(status="failed", error=str(exc), **{m: math.nan for m in spec.metrics})
+
+
+ADAPTERS: dict[str, Callable[[], object]] = {"rectangular": RectangularAdapter}
+
+
+def available_systems() -> list[str]:
+    """Systems with a sweep adapter: ours (:data:`ADAPTERS`) and any system module exposing a
+    ``SweepAdapter`` class (same protocol: base, factor_names, nominal, validate, method_for,
+    run_chunk(ChunkSpec) -> rows, METRICS, DEFAULT_METRICS, UNITS, OPTIONS)."""
+    import importlib
+    import pkgutil
+
+    from . import systems
+    out = set(ADAPTERS)
+    for info in pkgutil.iter_modules(systems.__path__):
+        if info.name.startswith("_") or info.name in out:
+            continue
+        try:
+            if hasattr(importlib.import_module(f"{systems.__name__}.{info.name}"), "SweepAdapter"):
+                out.add(info.name)
+        except Exception:  # noqa: BLE001 -- a broken system module is not sweepable
+            pass
+    return sorted(out)
+
+
+def adapter(system: str):
+    """The sweep adapter of ``system`` (ParameterError naming the sweepable systems otherwise)."""
+    import importlib
+    if system in ADAPTERS:
+        return ADAPTERS[system]()
+    if re.fullmatch(r"[a-z_][a-z0-9_]*", str(system)):
+        try:
+            mod = importlib.import_module(f"mjarm.systems.{system}")
+        except ImportError:
+            mod = None
+        if mod is not None and hasattr(mod, "SweepAdapter"):
+            return mod.SweepAdapter()
+    raise ParameterError("SYSTEM", system, "one of " + ", ".join(available_systems()))
+
+
+def run_chunk(spec: ChunkSpec) -> dict:
+    """Worker entry point (any engine): compute one chunk; returns its rows and timing."""
+    t0 = time.perf_counter()
+    rows = adapter(spec.system).run_chunk(spec)
+    return {"index": spec.index, "rows": rows, "wall_s": time.perf_counter() - t0,
+            "host": platform.node(), "pid": os.getpid()}
+
+
+# ==================================================================================================
+# The engine: chunks, storage, resume
+# ==================================================================================================
+@dataclasses.dataclass
+class SweepResult:
+    """A finished (or stopped) sweep.
+
+    Attributes:
+        table: pandas DataFrame, one row per finished run, sorted by run_id.
+        meta: the contents of ``sweep.json``.
+        out_dir: where it was written.
+        summary: runs, failures, wall time, sim-steps/s, per-metric statistics.
+        computed, skipped: chunk indices computed by this call / found finished on disk.
+        complete: every chunk is finished.
+    """
+
+    table: object
+    meta: dict
+    out_dir: Path
+    summary: dict
+    computed: list
+    skipped: list
+    complete: bool
+    figures: list = dataclasses.field(default_factory=list)
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _write_table(df, path: Path, fmt: str) -> None:
+    import io
+    if fmt == "parquet":
+        buf = io.BytesIO()
+        df.to_parquet(buf, engine="pyarrow", index=False)
+        _atomic_write_bytes(path, buf.getvalue())
+    else:
+        _atomic_write_bytes(path, df.to_csv(index=False, float_format=None).encode())
+
+
+def _read_table(path: Path, fmt: str):
+    import pandas as pd
+    if fmt == "parquet":
+        return pd.read_parquet(path, engine="pyarrow")
+    return pd.read_csv(path)        # pandas >= 3 parses floats round-trip exactly (tested)
+
+
+def _rows_frame(rows: list[dict], design_part, metrics):
+    import pandas as pd
+    res = pd.DataFrame(rows)
+    df = design_part.reset_index(drop=True).merge(res, on="run_id", how="left", sort=False)
+    cols = list(design_part.columns) + list(metrics) + ["status", "error", "steps"]
+    df = df[cols]
+    for m in metrics:
+        df[m] = df[m].astype(np.float64)
+    df["steps"] = df["steps"].astype(np.int64)
+    df["status"] = df["status"].astype(str)
+    df["error"] = df["error"].astype(str)
+    return df
+
+
+def _normalise(df, factors, metrics):
+    """Column dtypes as written (CSV reads back ints/strings loosely)."""
+    df = df.copy()
+    df["run_id"] = df["run_id"].astype(np.int64)
+    for c in list(factors) + list(metrics):
+        df[c] = df[c].astype(np.float64)
+    df["steps"] = df["steps"].astype(np.int64)
+    df["status"] = df["status"].astype(str)
+    err = df["error"].astype(object)
+    df["error"] = err.where(err.notna(), "").astype(str)
+    return df
+
+
+def code_version(system: str) -> str:
+    """Hash of the sources a sweep's numbers depend on, and MuJoCo's version: a resumed sweep must
+    come from the same code (else its directory is refused, not silently mixed)."""
+    import mujoco
+    here = Path(__file__).resolve().parent
+    files = ["sweep.py", "batch.py", "actuators.py", "controllers/curve_following.py", "sim.py", "params.py",
+             f"systems/{system}.py"]
+    h = hashlib.sha256(mujoco.__version__.encode())
+    for f in files:
+        p = here / f
+        h.update(p.read_bytes() if p.exists() else b"-")
+    model_dir = {"rectangular": "rectangular_arm"}.get(system)
+    if model_dir:
+        from .models import models_dir
+        for p in sorted((models_dir() / model_dir).glob("*.xml")):
+            h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _fingerprint(defn: dict) -> str:
+    return hashlib.sha256(json.dumps(defn, sort_keys=True).encode()).hexdigest()
+
+
+class _Engine:
+    """Submit chunk specs, yield results as they finish; ``close()`` always."""
+
+    def __init__(self, kind: str, workers: int, scheduler: str | None):
+        self.kind, self.workers = kind, workers
+        self.pool = self.client = self.cluster = None
+        if kind == "processes":
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+            self.pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+        elif kind == "dask":
+            from distributed import Client, LocalCluster
+            if scheduler:
+                self.client = Client(scheduler, timeout="30s")
+            else:
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                            host="127.0.0.1", dashboard_address=None, silence_logs=40)
+                self.client = Client(self.cluster)
+
+    def run(self, specs):
+        if self.kind == "batch":
+            for s in specs:
+                yield run_chunk(s)
+        elif self.kind == "processes":
+            from concurrent.futures import FIRST_COMPLETED, wait
+            pending = {}
+            it = iter(specs)
+            for s in it:
+                pending[self.pool.submit(run_chunk, s)] = s
+                if len(pending) >= 2 * self.workers:
+                    break
+            while pending:
+                done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                for f in done:
+                    pending.pop(f)
+                    nxt = next(it, None)
+                    if nxt is not None:
+                        pending[self.pool.submit(run_chunk, nxt)] = nxt
+                    yield f.result()
+        else:
+            from distributed import as_completed
+            futs = [self.client.submit(run_chunk, s, pure=False, key=f"mjarm-sweep-{s.index}-{id(self)}")
+                    for s in specs]
+            for f in as_completed(futs):
+                yield f.result()
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str = "as-run", sets=None,
+              gravity: bool = False, options=None, engine: str = "auto", workers: int = 1,
+              scheduler: str | None = None, chunk_size: int = DEFAULT_CHUNK, fmt: str = "parquet",
+              method: str = "auto", progress: bool = True, plots: bool = True, max_chunks: int | None = None,
+              on_chunk: Callable | None = None, references: dict | None = None) -> SweepResult:
+    """Run (or resume) a sweep and write its table, metadata and plots into ``out_dir``.
+
+    Args:
+        system: an adapter name (:data:`ADAPTERS`).
+        design: the :class:`Design`.
+        metrics: names among the adapter's ``METRICS`` (default ``DEFAULT_METRICS``).
+        params, sets, gravity: the base parameter set, fixed overrides (source units), gravity.
+        options: adapter options (e.g. ``{"cl_tol": 0.01}``); unknown names raise ParameterError.
+        engine: "auto" (dask with a scheduler, processes with workers > 1, else batch), "batch",
+            "processes", "dask".
+        workers: MuJoCo threads (batch), processes, or LocalCluster workers (dask).
+        chunk_size: runs per chunk (one batch; the unit of resume).
+        method: "auto" (batch when the factors allow it), "batch", "serial".
+        max_chunks: compute at most this many chunks in this call (a run budget), then stop.
+        on_chunk: ``on_chunk(index, frame)`` after each chunk is written (may raise to stop).
+        references: ``{metric: [(label, value), ...]}`` drawn on the Monte Carlo histograms.
+    Returns:
+        :class:`SweepResult`.
+    """
+    import pandas as pd
+    ad = adapter(system)
+    sets = dict(sets or {})
+    base = ad.base(params, sets)
+    metrics = list(metrics or ad.DEFAULT_METRICS)
+    for m in metrics:
+        if m not in ad.METRICS:
+            raise ParameterError("--metric", m, "one of " + ", ".join(ad.METRICS))
+    if len(set(metrics)) != len(metrics):
+        raise ParameterError("--metric", metrics, "each metric once")
+    names = [f.name for f in design.factors]
+    known = ad.factor_names()
+    for n in names:
+        if n not in known:
+            raise ParameterError("factor", n, "one of " + ", ".join(known))
+    if len(set(names)) != len(names):
+        raise ParameterError("factor", names, "each factor once")
+    ad.validate(names, metrics)
+    options = dict(options or {})
+    for k, v in options.items():
+        if k not in ad.OPTIONS:
+            raise ParameterError("--option", k, "one of " + ", ".join(ad.OPTIONS))
+        check_finite_number(f"--option {k}", v, lo=0.0)
+    if engine not in ENGINES:
+        raise ParameterError("--engine", engine, "one of " + ", ".join(ENGINES))
+    if fmt not in FORMATS:
+        raise ParameterError("--format", fmt, "one of " + ", ".join(FORMATS))
+    if not (isinstance(workers, int) and 1 <= workers <= 256):
+        raise ParameterError("--workers", workers, "an integer in [1, 256]")
+    if not (isinstance(chunk_size, int) and 1 <= chunk_size <= 100000):
+        raise ParameterError("--chunk-size", chunk_size, "an integer in [1, 100000]")
+    if method == "auto":
+        method = ad.method_for(names)
+    elif method not in ("batch", "serial"):
+        raise ParameterError("method", method, "auto, batch or serial")
+    elif method == "batch" and ad.method_for(names) != "batch":
+        raise ParameterError("method", method, f"'serial' for the factors {names}")
+    if engine == "auto":
+        engine = "dask" if scheduler else ("processes" if workers > 1 else "batch")
+    if scheduler and engine != "dask":
+        raise ParameterError("--scheduler", scheduler, "only with the dask engine")
+
+    table = design.table()
+    nrun = len(table)
+    if nrun == 0:
+        raise ParameterError("design", nrun, "at least one run")
+    defn = {"schema": SCHEMA, "code": code_version(system), "system": system, "params": params, "sets": sets, "gravity": bool(gravity),
+            "design": design.as_dict(), "metrics": metrics, "options": {**ad.OPTIONS, **options},
+            "chunk_size": chunk_size, "format": fmt, "method": method}
+    fp = _fingerprint(defn)
+    out = Path(out_dir)
+    chunks_dir = out / "chunks"
+    chunks_dir.mkdir(parents=True, exist_ok=True)
+    meta_path = out / "sweep.json"
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        if old.get("fingerprint") != fp:
+            raise ParameterError("--out", str(out), f"an empty directory, or one holding this same sweep "
+                                 f"(it holds sweep {old.get('fingerprint', '?')[:12]}, this is {fp[:12]})")
+    nchunk = (nrun + chunk_size - 1) // chunk_size
+    ext = "parquet" if fmt == "parquet" else "csv"
+    cpath = lambda i: chunks_dir / f"chunk-{i:05d}.{ext}"  # noqa: E731
+    meta = {"fingerprint": fp, **defn, "runs": nrun, "chunks": nchunk, "units": {m: ad.UNITS.get(m, "") for m in metrics},
+            "factor_units": {n: ("oz·s²/in" if n == "load" else base[n].unit) for n in names},
+            "base_values": {n: ad.nominal(base, n) for n in names}, "status": "running",
+            "mjarm_sweep_python": sys.version.split()[0]}
+    done, skipped = {}, []
+    for i in range(nchunk):
+        p = cpath(i)
+        if p.exists():
+            try:
+                df = _normalise(_read_table(p, fmt), names, metrics)
+                want = table["run_id"].iloc[i * chunk_size:(i + 1) * chunk_size].to_numpy()
+                if np.array_equal(df["run_id"].to_numpy(), want):
+                    done[i] = df
+                    skipped.append(i)
+            except Exception:  # noqa: BLE001 -- a torn or foreign file: recompute the chunk
+                pass
+    _atomic_write_bytes(meta_path, json.dumps(meta, indent=2).encode())
+    todo = [i for i in range(nchunk) if i not in done]
+    if max_chunks is not None:
+        todo = todo[:max(0, int(max_chunks))]
+    fixed = tuple(sorted(sets.items()))
+    opts = tuple(sorted(options.items()))
+    nthread = workers if engine == "batch" else 1
+    specs = []
+    for i in todo:
+        part = table.iloc[i * chunk_size:(i + 1) * chunk_size]
+        specs.append(ChunkSpec(system, params, fixed, bool(gravity), tuple(names),
+                               tuple(int(x) for x in part["run_id"]),
+                               tuple(tuple(float(v) for v in r) for r in part[names].to_numpy()),
+                               tuple(metrics), opts, method, nthread, i))
+    from tqdm.auto import tqdm
+    bar = tqdm(total=nrun, initial=sum(len(d) for d in done.values()), unit="run", desc=f"sweep {system}",
+               disable=not progress, dynamic_ncols=True, smoothing=0.1)
+    computed, chunk_wall, nfail = [], 0.0, sum(int((d["status"] != "ok").sum()) for d in done.values())
+    steps_new = 0
+    t0 = time.perf_counter()
+    eng = _Engine(engine, workers, scheduler) if specs else None
+    status = "running"
+    try:
+        if eng is not None:
+            for res in eng.run(specs):
+                i = res["index"]
+                part = table.iloc[i * chunk_size:(i + 1) * chunk_size]
+                df = _rows_frame(res["rows"], part, metrics)
+                _write_table(df, cpath(i), fmt)
+                _atomic_write_bytes(cpath(i).with_suffix(".json"), json.dumps(
+                    {"index": i, "runs": len(df), "wall_s": res["wall_s"], "host": res["host"], "pid": res["pid"],
+                     "engine": engine, "workers": workers, "steps": int(df["steps"].sum())}).encode())
+                done[i] = df
+                computed.append(i)
+                chunk_wall += res["wall_s"]
+                steps_new += int(df["steps"].sum())
+                nfail += int((df["status"] != "ok").sum())
+                bar.update(len(df))
+                bar.set_postfix(failed=nfail, refresh=False)
+                if on_chunk is not None:
+                    on_chunk(i, df)
+        status = "complete" if len(done) == nchunk else "incomplete"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        bar.close()
+        if eng is not None:
+            eng.close()
+        wall = time.perf_counter() - t0
+        meta["status"] = status
+        meta["last_call"] = {"engine": engine, "workers": workers, "scheduler": scheduler,
+                             "chunks_computed": len(computed), "chunks_skipped": len(skipped), "wall_s": wall,
+                             "sim_steps": steps_new, "sim_steps_per_s": steps_new / wall if wall > 0 else None}
+        _atomic_write_bytes(meta_path, json.dumps(meta, indent=2).encode())
+    full = (pd.concat([done[i] for i in sorted(done)], ignore_index=True) if done
+            else _rows_frame([], table.iloc[:0], metrics))
+    summary = summarize(full, metrics, wall_s=wall, sim_steps=steps_new, computed=len(computed),
+                        skipped=len(skipped), nrun=nrun, engine=engine, workers=workers)
+    meta["summary"] = summary
+    figures = []
+    if status == "complete":
+        _write_table(full, out / f"results.{ext}", fmt)
+        if plots:
+            figures = make_plots(full, design, metrics, out / "plots", units=meta["units"],
+                                 factor_units=meta["factor_units"], references=references, system=system)
+        meta["figures"] = [str(f) for f in figures]
+    _atomic_write_bytes(meta_path, json.dumps(_json_safe(meta), indent=2).encode())
+    return SweepResult(full, meta, out, summary, computed, skipped, status == "complete", figures)
+
+
+def _json_safe(x):
+    from .results import jsonable
+    return jsonable(x)
+
+
+# ==================================================================================================
+# Summary and plots
+# ==================================================================================================
+def summarize(df, metrics, *, wall_s: float, sim_steps: int, computed: int, skipped: int, nrun: int,
+              engine: str, workers: int) -> dict:
+    ok = df[df["status"] == "ok"] if len(df) else df
+    stats = {}
+    for m in metrics:
+        v = ok[m].to_numpy(float) if len(ok) else np.zeros(0)
+        v = v[np.isfinite(v)]
+        if v.size:
+            q = np.percentile(v, [5, 50, 95])
+            stats[m] = {"n": int(v.size), "mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+                        "min": float(v.min()), "p5": float(q[0]), "median": float(q[1]), "p95": float(q[2]),
+                        "max": float(v.max())}
+        else:
+            stats[m] = {"n": 0}
+    errors = {}
+    if len(df):
+        for e in df.loc[df["status"] != "ok", "error"]:
+            key = re.sub(r"t = [0-9.e+-]+ s", "t = … s", e)[:160]
+            errors[key] = errors.get(key, 0) + 1
+    return {"runs": nrun, "finished": int(len(df)), "ok": int((df["status"] == "ok").sum()) if len(df) else 0,
+            "failed": int((df["status"] != "ok").sum()) if len(df) else 0, "chunks_computed": computed,
+            "chunks_skipped": skipped, "wall_s": wall_s, "sim_steps": int(sim_steps),
+            "sim_steps_per_s": sim_steps / wall_s if wall_s > 0 else None, "engine": engine, "workers": workers,
+            "metrics": stats, "errors": errors}
+
+
+def format_summary(summary: dict, units: dict | None = None) -> str:
+    units = units or {}
+    rate = summary.get("sim_steps_per_s")
+    lines = [f"{summary['finished']}/{summary['runs']} runs ({summary['failed']} failed); "
+             f"{summary['chunks_computed']} chunks computed, {summary['chunks_skipped']} resumed from disk; "
+             f"wall {summary['wall_s']:.1f} s; {summary['sim_steps']:.3g} sim-steps"
+             + (f" ({rate:.3g} sim-steps/s)" if rate else "") + f"; engine {summary['engine']} × {summary['workers']}"]
+    for m, s in summary["metrics"].items():
+        if s.get("n"):
+            lines.append(f"  {m} [{units.get(m, '')}]: n={s['n']} mean={s['mean']:.4g} std={s['std']:.3g} "
+                         f"min={s['min']:.4g} p5={s['p5']:.4g} median={s['median']:.4g} p95={s['p95']:.4g} max={s['max']:.4g}")
+        else:
+            lines.append(f"  {m}: no finite value")
+    for e, n in summary.get("errors", {}).items():
+        lines.append(f"  failed ×{n}: {e}")
+    return "\n".join(lines)
+
+
+def sensitivity(df, factors, metric) -> dict:
+    """Spearman rank correlation of each factor with ``metric`` over the ok runs (finite values)."""
+    from scipy.stats import spearmanr
+    ok = df[(df["status"] == "ok") & np.isfinite(df[metric].to_numpy(float))]
+    out = {}
+    for f in factors:
+        x, y = ok[f].to_numpy(float), ok[metric].to_numpy(float)
+        if len(x) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
+            out[f] = math.nan
+        else:
+            out[f] = float(spearmanr(x, y).statistic)
+    return dict(sorted(out.items(), key=lambda kv: -abs(kv[1]) if np.isfinite(kv[1]) else 0.0))
+
+
+def make_plots(df, design: Design, metrics, out_dir: Path, *, units=None, factor_units=None, references=None,
+               system: str = "") -> list[Path]:
+    """Maps (grid: 1 factor a line, 2+ factors a map over the first two, mean over the rest);
+    histograms and a sensitivity ranking (Monte Carlo)."""
+    from .plots import AXIS_COLORS, COLORS, new_figure, save
+    units, factor_units, references = units or {}, factor_units or {}, references or {}
+    out_dir = Path(out_dir)
+    names = [f.name for f in design.factors]
+    paths = []
+    ok = df.copy()
+    for m in metrics:
+        ok.loc[ok["status"] != "ok", m] = np.nan
+    lab = lambda n, u: f"{n} [{u}]" if u else n  # noqa: E731
+    if design.kind == "grid" and names:
+        for m in metrics:
+            if len(names) == 1:
+                fig, ax = new_figure(1, 1, title=f"{system}: {m} over {names[0]} ({len(df)} runs)")
+                ax[0, 0].plot(ok[names[0]], ok[m], "o-", color=COLORS["motor"], ms=3)
+                ax[0, 0].set_xlabel(lab(names[0], factor_units.get(names[0], "")))
+                ax[0, 0].set_ylabel(lab(m, units.get(m, "")))
+            else:
+                a, b = names[0], names[1]
+                piv = ok.groupby([a, b])[m].mean().unstack(b)
+                fig, ax = new_figure(1, 1, title=f"{system}: {m} over {a} × {b}"
+                                     + (f" (mean over {', '.join(names[2:])})" if len(names) > 2 else ""))
+                xs, ys = piv.index.to_numpy(float), piv.columns.to_numpy(float)
+                z = np.ma.masked_invalid(piv.to_numpy(float).T)
+                mesh = ax[0, 0].pcolormesh(xs, ys, z, shading="nearest", cmap="viridis")
+                fig.colorbar(mesh, ax=ax[0, 0], label=lab(m, units.get(m, "")))
+                bad = ok.groupby([a, b])["status"].apply(lambda s: (s != "ok").any()).unstack(b)
+                bx, by = np.nonzero(bad.to_numpy(bool))
+                if bx.size:
+                    ax[0, 0].plot(xs[bx], ys[by], "x", color="red", ms=5, label="failed run")
+                    ax[0, 0].legend(loc="upper right")
+                ax[0, 0].set_xlabel(lab(a, factor_units.get(a, "")))
+                ax[0, 0].set_ylabel(lab(b, factor_units.get(b, "")))
+            paths.append(save(fig, out_dir / f"map_{m}.png"))
+    elif design.kind == "monte_carlo":
+        for m in metrics:
+            v = ok[m].to_numpy(float)
+            v = v[np.isfinite(v)]
+            fig, ax = new_figure(1, 1, title=f"{system}: distribution of {m} ({v.size} of {len(df)} runs, seed {design.seed})")
+            if v.size:
+                ax[0, 0].hist(v, bins=min(60, max(10, int(np.sqrt(v.size)))), color=COLORS["model"], alpha=0.8)
+            for k, (label, val) in enumerate(references.get(m, [])):
+                if val is not None and np.isfinite(val):
+                    ax[0, 0].axvline(val, color=AXIS_COLORS[(k + 1) % len(AXIS_COLORS)], ls="--", label=label)
+            if references.get(m):
+                ax[0, 0].legend(loc="upper right")
+            ax[0, 0].set_xlabel(lab(m, units.get(m, "")))
+            ax[0, 0].set_ylabel("runs")
+            paths.append(save(fig, out_dir / f"hist_{m}.png"))
+        if names:
+            fig, ax = new_figure(1, len(metrics), title=f"{system}: sensitivity ranking (Spearman ρ, input vs metric)",
+                                 figsize=(3.6 * len(metrics) + 1.0, 3.4))
+            for j, m in enumerate(metrics):
+                s = sensitivity(df, names, m)
+                keys = list(s)[::-1]
+                vals = [s[k] for k in keys]
+                ax[0, j].barh(keys, vals, color=[COLORS["motor"] if x > 0 else COLORS["model"] for x in vals])
+                ax[0, j].axvline(0, color="k", lw=0.6)
+                ax[0, j].set_xlim(-1, 1)
+                ax[0, j].set_xlabel(f"ρ with {m}")
+            paths.append(save(fig, out_dir / "sensitivity.png"))
+    return paths
+
+
+# ==================================================================================================
+# CLI
+# ==================================================================================================
+def add_arguments(parser) -> None:
+    """Options of ``mjarm sweep SYSTEM ...`` (the CLI calls :func:`main` with the parsed namespace)."""
+    parser.add_argument("system", help="system to sweep (rectangular; pogo and any system module with a "
+                        "SweepAdapter)")
+    parser.add_argument("--grid", action="append", default=[], metavar="NAME=LO:HI:N",
+                        help="grid factor, N levels from LO to HI (source units); repeatable: full product")
+    parser.add_argument("--monte-carlo", type=int, default=None, metavar="N", help="N Monte Carlo samples")
+    parser.add_argument("--spread", action="append", default=[], metavar="NAME=±X%%|NAME=LO:HI",
+                        help="Monte Carlo factor, uniform within ±X%% of the base value or on [LO, HI]; repeatable")
+    parser.add_argument("--metric", action="append", default=[], metavar="NAME",
+                        help="metric to compute (repeatable; default: the system's, e.g. move_time_s, critical_load)")
+    parser.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="output directory (default sweeps/<system>-<fingerprint>); rerun to resume")
+    parser.add_argument("--workers", type=int, default=1, help="MuJoCo threads / processes / dask workers")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="join a running dask scheduler")
+    parser.add_argument("--engine", default="auto", help="auto | batch | processes | dask")
+    parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="runs per chunk (unit of resume)")
+    parser.add_argument("--format", default="parquet", help="parquet | csv")
+    parser.add_argument("--params", default="as-run", help="base parameter set")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="fixed override (source units)")
+    parser.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                        help="adapter option, e.g. cl_tol=0.005, duration=0.08")
+    parser.add_argument("--gravity", action="store_true", help="gravity on (systems that have it)")
+    parser.add_argument("--max-chunks", type=int, default=None, help="compute at most this many chunks, then stop")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-plots", action="store_true", help="no plots")
+    parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+
+
+def design_from_args(args, ad, base: ParamSet) -> Design:
+    if args.grid and (args.monte_carlo is not None or args.spread):
+        raise ParameterError("--grid", args.grid, "either --grid or --monte-carlo/--spread, not both")
+    if args.monte_carlo is not None:
+        if not 1 <= args.monte_carlo <= 10_000_000:
+            raise ParameterError("--monte-carlo", args.monte_carlo, "an integer in [1, 10000000]")
+        if not args.spread:
+            raise ParameterError("--spread", None, "at least one NAME=±X% with --monte-carlo")
+
+        def nominal(name):
+            if name not in ad.factor_names():
+                raise ParameterError("--spread", name, "one of " + ", ".join(ad.factor_names()))
+            return ad.nominal(base, name)
+        return Design("monte_carlo", tuple(parse_spread(args.spread, nominal)), n=args.monte_carlo, seed=args.seed)
+    if args.spread:
+        raise ParameterError("--spread", args.spread, "with --monte-carlo N")
+    if not args.grid:
+        raise ParameterError("design", None, "--grid NAME=LO:HI:N ... or --monte-carlo N --spread NAME=±X% ...")
+    return Design("grid", tuple(parse_grid(args.grid)))
+
+
+def main(args) -> int:
+    """``mjarm sweep``: run or resume; prints the summary.  Bad input raises ParameterError (exit 2)."""
+    ad = adapter(args.system)
+    sets = parse_assignments(args.set)
+    base = ad.base(args.params, sets)
+    design = design_from_args(args, ad, base)
+    options = parse_assignments(args.option)
+    metrics = args.metric or None
+    out = args.out
+    if out is None:
+        tag = hashlib.sha256(json.dumps([args.system, args.params, sets, design.as_dict(), metrics, options,
+                                         args.gravity], sort_keys=True).encode()).hexdigest()[:10]
+        out = Path("sweeps") / f"{args.system}-{tag}"
+    res = run_sweep(args.system, design, out_dir=out, metrics=metrics, params=args.params, sets=sets,
+                    gravity=args.gravity, options=options, engine=args.engine, workers=args.workers,
+                    scheduler=args.scheduler, chunk_size=args.chunk_size, fmt=args.format,
+                    progress=not args.no_progress, plots=not args.no_plots, max_chunks=args.max_chunks)
+    if args.json:
+        print(json.dumps(_json_safe({"out": str(res.out_dir), "status": res.meta["status"], **res.summary})))
+    else:
+        print(f"sweep {args.system} -> {res.out_dir} ({res.meta['status']})")
+        print(format_summary(res.summary, res.meta["units"]))
+        for f in res.figures:
+            print(f"  plot: {f}")
+    return 0 if res.complete else 1
+
+
+def _standalone(argv=None) -> int:
+    """``python -m mjarm.sweep SYSTEM ...`` (until the lead wires ``mjarm sweep``)."""
+    import argparse
+    from .cli import _Parser
+    parser = _Parser(prog="mjarm sweep", description="Sweeps at scale (grid / Monte Carlo).")
+    add_arguments(parser)
+    try:
+        return main(parser.parse_args(argv))
+    except ParameterError as exc:
+        print(f"mjarm: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mjarm: interrupted; rerun the same command to resume", file=sys.stderr)
+        return 130
+    del argparse
+
+
+if __name__ == "__main__":
+    raise SystemExit(_standalone())
+
+
+# ==================================================================================================
+# Measurements: controlled batched sweep vs raw mujoco.batch stepping; 1 -> 2 workers
+# ==================================================================================================
+def benchmark(*, nsim: int = 256, duration: float = 0.02, repeats: int = 3, nthread: int = 1) -> dict:
+    """Throughput of the controlled batched move vs raw ``mujoco.batch`` stepping, side by side.
+
+    Same model (the batch's, as :class:`~mjarm.batch.RectangularBatch` compiles it), same nsim, same
+    number of steps; best of ``repeats`` interleaved trials each:
+
+    * ``raw_loop``: ``Batch.step()`` once per step from Python, no controller;
+    * ``raw_nstep``: one ``Batch.step(nstep=K)`` call (no Python in the loop at all);
+    * ``controlled``: :meth:`RectangularBatch.run_moves` (controller + drive + metric tracking).
+
+    Returns sim-steps/s of each and the ratios controlled / raw.
+    """
+    import mujoco
+    from mujoco.batch import Batch
+
+    from .batch import RectangularBatch
+    from .systems import rectangular as R
+    rb = RectangularBatch([R.AS_RUN] * nsim, nthread=nthread)
+    nsteps = int(round(duration / rb.h))
+    raw = Batch(rb.model, nsim, nthread)
+    best = {"raw_loop": math.inf, "raw_nstep": math.inf, "controlled": math.inf}
+    for _ in range(repeats):
+        raw.reset(keyframe=rb._home)
+        t = time.perf_counter()
+        for _k in range(nsteps):
+            raw.step()
+        best["raw_loop"] = min(best["raw_loop"], time.perf_counter() - t)
+        raw.reset(keyframe=rb._home)
+        t = time.perf_counter()
+        raw.step(nstep=nsteps)
+        best["raw_nstep"] = min(best["raw_nstep"], time.perf_counter() - t)
+        t = time.perf_counter()
+        rb.run_moves(duration=duration)
+        best["controlled"] = min(best["controlled"], time.perf_counter() - t)
+    rate = {k: nsim * nsteps / v for k, v in best.items()}
+    return {"nsim": nsim, "steps": nsteps, "nthread": nthread, "sim_steps_per_s": rate,
+            "controlled_over_raw_loop": rate["controlled"] / rate["raw_loop"],
+            "controlled_over_raw_nstep": rate["controlled"] / rate["raw_nstep"],
+            "mujoco": mujoco.__version__, "load_average": os.getloadavg(), "cpus": os.cpu_count()}
+
+
+# ==================================================================================================
+# Registered studies
+# ==================================================================================================
+from .registry import ExperimentContext, experiment  # noqa: E402
+from .results import Comparison, ExperimentResult  # noqa: E402
+
+REPORT_N = 64          # Monte Carlo samples in the report (≤ ~60 s on the 2-core machine); the study: 10 000
+QUICK_N = 12
+_RECT_SOURCE = "seed 000 (Kalogiros 1987, NPS thesis)"
+
+
+def rectangular_monte_carlo(n: int, *, seed: int = 0, out_dir, engine: str = "batch", workers: int = 1,
+                            chunk_size: int | None = None, progress: bool = False) -> dict:
+    """The Monte Carlo tolerance study of the rectangular arm plus the thesis' four corner cases.
+
+    Kt, Kv, R, L each uniform within ±10 % of the as-run values (seed ``seed``), ``n`` samples; the
+    corner cases of ch. VI.C (nominal; R −10 %, L +10 %; and with Kt, Kv ±10 %) are rows 0-3 of the
+    same sweep, so they come from the same batched code.  Metrics: the unloaded move time and the
+    critical load (bisection of :func:`mjarm.systems.rectangular.critical_load`, vectorised).
+    """
+    from .systems import rectangular as R
+    names = ("Kt", "Kv", "R", "L")
+    mc = Design("monte_carlo", tuple(parse_spread([f"{k}=±10%" for k in names], lambda k: R.AS_RUN.v(k))),
+                n=n, seed=seed)
+    samples = mc.table()[list(names)].to_numpy()
+    corners = [(name, [R.AS_RUN.v(k) * f.get(k, 1.0) for k in names], thesis)
+               for name, (f, thesis, _fig) in R.ROBUSTNESS_CASES.items()]
+    cases = Design("cases", tuple(Factor(k, 0.0, 0.0) for k in names),
+                   cases=tuple(tuple(c[1]) for c in corners) + tuple(tuple(r) for r in samples))
+    res = run_sweep("rectangular", cases, out_dir=out_dir, metrics=["move_time_s", "critical_load"],
+                    engine=engine, workers=workers, chunk_size=chunk_size or len(cases.cases),
+                    plots=False, progress=progress)
+    df = res.table
+    return {"result": res, "corners": corners, "corner_rows": df.iloc[:len(corners)],
+            "samples": df.iloc[len(corners):].assign(run_id=lambda d: d["run_id"] - len(corners)),
+            "design": mc, "names": names}
+
+
+@experiment("rectangular", "monte_carlo", title="Monte Carlo tolerance study: Kt, Kv, R, L uniform within ±10 %",
+            reproduces="ch. VI.C robustness corner cases (Figs 6.22-6.39) as distributions", source=_RECT_SOURCE,
+            cost_s=60)
+def exp_rectangular_monte_carlo(ctx: ExperimentContext) -> ExperimentResult:
+    """Distributions of the critical load and the move time against the thesis' corner cases."""
+    n = QUICK_N if ctx.quick else REPORT_N
+    eid = "rectangular.monte_carlo"
+    res = ExperimentResult(eid, "rectangular", "Monte Carlo tolerance study (Kt, Kv, R, L ±10 %)",
+                           "ch. VI.C, Figs 6.22-6.39")
+    t0 = time.perf_counter()
+    out = Path(ctx.out_dir) / "rectangular" / "sweep_monte_carlo"
+    st = rectangular_monte_carlo(n, out_dir=out)
+    sw, smp, cr = st["result"], st["samples"], st["corner_rows"]
+    for (name, _vals, thesis), (_, row) in zip(st["corners"], cr.iterrows()):
+        res.add(Comparison(f"{eid}.corner.{name}", _RECT_SOURCE, "ch. VI.C, Figs 6.26-6.39" if name != "nominal"
+                           else "Figs 6.4-6.12", f"critical load, {name} (batched bisection)", "oz/in/sec²",
+                           thesis, None if not np.isfinite(row["critical_load"]) else float(row["critical_load"]),
+                           None, rtol=0.05,
+                           note="one row of the Monte Carlo sweep (mujoco.batch, controller vectorised); the same "
+                                "bisection as `mjarm critical-load`, bit-identical to it (tests/test_sweep_batch.py)"))
+    cl = smp.loc[smp["status"] == "ok", "critical_load"].to_numpy(float)
+    mt = smp.loc[smp["status"] == "ok", "move_time_s"].to_numpy(float)
+    lo_c, hi_c = 0.80, 1.08
+    q = lambda v: {k: float(x) for k, x in zip(("p5", "p50", "p95"), np.percentile(v, [5, 50, 95]))} if v.size else {}  # noqa: E731
+    res.metrics = {
+        "samples": n, "seed": 0, "failed": int((smp["status"] != "ok").sum()),
+        "critical_load": {"mean": float(cl.mean()), "std": float(cl.std(ddof=1)), "min": float(cl.min()),
+                          "max": float(cl.max()), **q(cl)},
+        "move_time_s": {"mean": float(mt.mean()), "std": float(mt.std(ddof=1)), "min": float(mt.min()),
+                        "max": float(mt.max()), **q(mt)},
+        "fraction_below_0.80": float(np.mean(cl < lo_c)), "fraction_above_1.08": float(np.mean(cl > hi_c)),
+        "sensitivity_spearman": {m: sensitivity(smp, st["names"], m) for m in ("critical_load", "move_time_s")},
+        "corner_cases": {c[0]: {"critical_load": float(r["critical_load"]), "move_time_s": float(r["move_time_s"]),
+                                "thesis": c[2]} for c, (_, r) in zip(st["corners"], cr.iterrows())},
+        "sweep": {k: sw.summary[k] for k in ("wall_s", "sim_steps", "sim_steps_per_s", "chunks_computed",
+                                              "chunks_skipped")},
+    }
+    res.notes.append(f"{n} samples in the report (the study as specified is 10 000: `mjarm sweep rectangular "
+                     "--monte-carlo 10000 --spread Kt=±10% --spread Kv=±10% --spread R=±10% --spread L=±10%`); "
+                     f"seed 0. {100 * res.metrics['fraction_below_0.80']:.0f} % of the samples fall below the "
+                     f"thesis' lowest corner (0.80) and {100 * res.metrics['fraction_above_1.08']:.0f} % above its "
+                     "highest (1.08): the corners of ch. VI.C are not the extremes of the ±10 % box (R +10 % with "
+                     "Kt −10 % is not among them).")
+    if ctx.plots:
+        refs = {"critical_load": [(f"{c[0]} (thesis {c[2]})", float(r["critical_load"]))
+                                  for c, (_, r) in zip(st["corners"], cr.iterrows())],
+                "move_time_s": [("thesis: 42 ms (Fig. 6.2)", 0.042)]}
+        figs = make_plots(smp, st["design"], ["critical_load", "move_time_s"], Path(ctx.out_dir) / "rectangular",
+                          units={"critical_load": "oz·s²/in", "move_time_s": "s"}, references=refs,
+                          system="rectangular arm")
+        caps = {"hist_critical_load": "Critical load over the ±10 % Kt, Kv, R, L box (dashed: the four corner cases "
+                                      "of ch. VI.C computed by the same batch)",
+                "hist_move_time_s": "Unloaded move time (slowest axis within 1e-4 in) over the ±10 % box; dashed: "
+                                    "the thesis' 42 ms read off Fig. 6.2",
+                "sensitivity": "Sensitivity ranking: Spearman rank correlation of each motor constant with each metric"}
+        for f in figs:
+            res.figure(f, caps.get(Path(f).stem, Path(f).stem))
+    res.runtime_s = time.perf_counter() - t0
+    return res
