@@ -40,9 +40,17 @@ def short_env(domain, task, **kw):
     return suite.load(domain, task, environment_kwargs={"time_limit": SHORT_STEPS * dt}, **kw)
 
 
-def uniform_actions(spec, n, seed):
+def uniform_actions(spec, n, seed, scale=None):
+    """Uniform in the bounds; an unbounded input (pickplace's torques) within ±``scale``."""
     rng = np.random.RandomState(seed)
-    return [rng.uniform(spec.minimum, spec.maximum) for _ in range(n)]
+    lo, hi = getattr(spec, "minimum", -np.inf), getattr(spec, "maximum", np.inf)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        lo, hi = np.maximum(lo, -scale) * np.ones(spec.shape), np.minimum(hi, scale) * np.ones(spec.shape)
+    return [rng.uniform(lo, hi) for _ in range(n)]
+
+
+def scale_of(domain):
+    return getattr(suite.domain(domain), "RANDOM_ACTION_SCALE", None)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -54,7 +62,8 @@ def _conformance_case(domain, task):
             return short_env(domain, task, random=0)
 
         def make_action_sequence(self):
-            yield from uniform_actions(self.environment.action_spec(), 2 * SHORT_STEPS + 5, seed=1)
+            yield from uniform_actions(self.environment.action_spec(), 2 * SHORT_STEPS + 5, seed=1,
+                                       scale=scale_of(domain))
 
         def test_episode_end_reached(self):
             ts = self.environment.reset()
@@ -77,7 +86,7 @@ del _d, _t, _c
 def test_all_tasks_lists_every_landed_domain():
     """ALL_TASKS holds the seed-000 arms and the pogo (their system modules have landed)."""
     domains = {d for d, _ in TASKS}
-    assert {"rectangular", "revolute", "pogo", "flexible"} <= domains
+    assert {"rectangular", "revolute", "pogo", "flexible", "pickplace"} <= domains
     assert ("rectangular", "unit_step") in TASKS and ("rectangular", "payload_step") in TASKS
     assert set(suite.TASKS_BY_DOMAIN) == domains
     assert len(set(TASKS)) == len(TASKS)
@@ -120,7 +129,7 @@ def test_render_osmesa_small_image(domain):
 
 def _trajectory(domain, task, seed, n):
     env = short_env(domain, task, random=seed)
-    acts = uniform_actions(env.action_spec(), n, seed=seed + 100)
+    acts = uniform_actions(env.action_spec(), n, seed=seed + 100, scale=scale_of(domain))
     out = [env.reset()]
     for a in acts:
         out.append(env.step(a))
@@ -193,18 +202,26 @@ def test_unknown_options_are_errors():
 # Physical inputs
 # ----------------------------------------------------------------------------------------------
 # The sources' saturation limits: seed 000 ch. III.B (±150 V amplifier, both arms); seed 003 sec. 2.1 /
-# appendix A2 'Vmax = 24' (pogo wheel motor); seed 002 ch. IV.F (valve saturation at 15 mA).
-ACTION_LIMITS = {"rectangular": 150.0, "revolute": 150.0, "pogo": 24.0, "flexible": 15.0}
+# appendix A2 'Vmax = 24' (pogo wheel motor); seed 002 ch. IV.F (valve saturation at 15 mA); seed 001
+# section 8 (joint torques, no limit stated: unbounded).
+ACTION_LIMITS = {"rectangular": 150.0, "revolute": 150.0, "pogo": 24.0, "flexible": 15.0, "pickplace": np.inf}
 
 
 @pytest.mark.parametrize("domain,task", [(d, t) for d, t in TASKS if d in ACTION_LIMITS])
 def test_action_bounds_are_the_source_saturation(domain, task):
     spec = suite.load(domain, task).action_spec()
+    if not np.isfinite(ACTION_LIMITS[domain]):
+        assert not hasattr(spec, "minimum") and spec.shape == (3,)      # a plain, unbounded Array
+        return
     np.testing.assert_array_equal(spec.maximum, ACTION_LIMITS[domain])
     np.testing.assert_array_equal(spec.minimum, -ACTION_LIMITS[domain])
 
 
-@pytest.mark.parametrize("domain,task", TASKS)
+def test_every_domain_has_its_source_limit_listed():
+    assert set(suite.TASKS_BY_DOMAIN) <= set(ACTION_LIMITS) | {"agv"}
+
+
+@pytest.mark.parametrize("domain,task", [(d, t) for d, t in TASKS if np.isfinite(ACTION_LIMITS.get(d, np.inf))])
 def test_action_beyond_bounds_acts_as_the_bound(domain, task):
     """The input saturates: 10x the bound gives exactly the trajectory of the bound."""
     spec = suite.load(domain, task).action_spec()

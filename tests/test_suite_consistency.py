@@ -20,10 +20,11 @@ import pytest  # noqa: E402
 
 from mjarm import suite  # noqa: E402
 from mjarm.suite import flexible as sflex  # noqa: E402
+from mjarm.suite import pickplace as spick  # noqa: E402
 from mjarm.suite import pogo as spogo  # noqa: E402
 from mjarm.suite import rectangular as srect  # noqa: E402
 from mjarm.suite import revolute as srev  # noqa: E402
-from mjarm.systems import flexible, pogo, rectangular, revolute  # noqa: E402
+from mjarm.systems import flexible, pickplace, pogo, rectangular, revolute  # noqa: E402
 
 MOVE_SIGNALS = ("t", "cr", "crdot", "r", "v", "current")
 CONTROLLER_SIGNALS = ("c", "cdot", "xdot", "km")      # the controller's own state; row 0 is before its first call
@@ -121,3 +122,26 @@ def test_flexible_shaped_full_move_metrics():
     assert abs(run.t[-1] - sflex.TIME_LIMIT) < 1e-9
     end = ref.meta["move_end"]
     assert flexible.motion_metrics(run.t, run.phi, 1.0, after=end) == flexible.motion_metrics(ref.t, ref.phi, 1.0, after=end)
+
+
+PICK_PREFIX_S = 0.3       # 300 RK4 steps of the 5 s cycle (the controllers' model costs ~3 ms per call)
+
+
+@pytest.mark.parametrize("name", ["ct", "mct", "adaptive"])
+def test_pickplace_controllers_reproduce_run(name):
+    """The source's tracking controllers as policies: every recorded signal of the first 0.3 s identical
+    to ``pickplace.run()`` (same RK4 plant, same torque hold, the controller object unchanged)."""
+    env = suite.load("pickplace", "track", environment_kwargs={"time_limit": PICK_PREFIX_S})
+    r = spick.run_episode(env, spick.thesis_policy(env, name))
+    ref = pickplace.run(name, cycles=PICK_PREFIX_S / spick.CYCLE)
+    for k in ("t", "q", "qd", "q_des", "qd_des", "tau"):
+        assert np.array_equal(getattr(r, k), getattr(ref, k)), k
+
+
+@pytest.mark.slow
+def test_pickplace_mct_cycle_metrics():
+    env = suite.load("pickplace", "track")
+    r = spick.run_episode(env, spick.thesis_policy(env, "mct"))
+    ref = pickplace.run("mct", cycles=1)
+    assert abs(r.t[-1] - spick.CYCLE) < 1e-9
+    assert pickplace.metrics(r) == pickplace.metrics(ref)
