@@ -57,7 +57,8 @@ def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pa
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = mujoco.MjData(model)
-    duration_video = (times[-1] - times[0]) * time_scale
+    span = float(times[-1] - times[0])          # the frame stamp is in ms below 2 s of simulated time, else in s
+    duration_video = span * time_scale
     nframes = max(2, int(round(duration_video * fps)) + 1)
     frame_times = times[0] + np.arange(nframes) / fps / time_scale
     frames = []
@@ -72,7 +73,8 @@ def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pa
                 before_render(model, data, renderer.scene)
             img = renderer.render()
             speed = "real time" if time_scale == 1 else f"{time_scale:g}x slow motion" if time_scale > 1 else f"{1 / time_scale:g}x fast"
-            frames.append(_stamp(img, f"{label}  t = {times[i] * 1e3:7.1f} ms  ({speed})"))
+            clock = f"{times[i] * 1e3:7.1f} ms" if span < 2.0 else f"{times[i]:7.2f} s"
+            frames.append(_stamp(img, f"{label}  t = {clock}  ({speed})"))
     mediapy.write_video(str(path), frames, fps=fps)
     out = {"path": str(path), "frames": len(frames)}
     if poster:

@@ -4,7 +4,7 @@ A :class:`Comparison` is one number mjarm computes next to the number the source
 stated tolerance and a status:
 
 * ``"match"``: within tolerance;
-* ``"explained"``: outside tolerance, and an errata entry (``docs/errata.md``, id in ``errata``)
+* ``"explained"``: outside tolerance, and an errata entry (``docs/errata/<system>.md``, id in ``errata``)
   says why with evidence;
 * ``"mismatch"``: outside tolerance and not (yet) explained.  Mismatches are results, not crashes.
 """
