@@ -763,7 +763,7 @@ TOL_PRINTED = 5e-3         # other printed values: 0.5 % (5 significant digits p
 
 
 @experiment(SYSTEM, "table5_noload", title="Table 5 no-load row: maximum required torque (thesis model)",
-            reproduces="Table 5 (no load), Figs 4.1, 4.9", source=S, quick=True, cost_s=3.0)
+            reproduces="Table 5 (no load), Figs 4.1, 4.9", source=S, quick=True, cost_s=1.5)
 def exp_table5_noload(ctx: ExperimentContext) -> ExperimentResult:
     r = _result("table5_noload", "Maximum required torque, no load, 1 rad step", "Table 5 (no load)")
     runs = {}
@@ -787,7 +787,7 @@ def exp_table5_noload(ctx: ExperimentContext) -> ExperimentResult:
 
 
 @experiment(SYSTEM, "thesis_tables", title="Tables 2-6 and ch. IV numbers with the thesis' model",
-            reproduces="Tables 2-6, Figs 4.1-4.26", source=S, cost_s=25.0)
+            reproduces="Tables 2-6, Figs 4.1-4.26", source=S, cost_s=16.0)
 def exp_thesis_tables(ctx: ExperimentContext) -> ExperimentResult:
     r = _result("thesis_tables", "Tables 2-6 and ch. IV with the thesis' ERLS model", "Tables 2-6, Figs 4.1-4.26")
     c = erls.ProgramConstants()
@@ -950,7 +950,7 @@ def exp_erls_twin(ctx: ExperimentContext) -> ExperimentResult:
 
 
 @experiment(SYSTEM, "beam_convergence", title="Physical arm: convergence of the rigid-segment chain vs "
-            "Euler-Bernoulli", reproduces="(cross-validation of the MuJoCo model)", source=S, cost_s=8.0)
+            "Euler-Bernoulli", reproduces="(cross-validation of the MuJoCo model)", source=S, cost_s=2.0)
 def exp_beam_convergence(ctx: ExperimentContext) -> ExperimentResult:
     r = _result("beam_convergence", "Rigid-segment chain vs Euler-Bernoulli (hub clamped)", "—")
     study = convergence_study()
@@ -1051,7 +1051,7 @@ def locked_step_error(current_mA: float, duration: float, timestep: float = TIME
 
 
 @experiment(SYSTEM, "thesis_on_physical", title="The thesis controller on the physical MuJoCo arm",
-            reproduces="ch. III controller on the real arm (issue: stability)", source=S, cost_s=15.0)
+            reproduces="ch. III controller on the real arm (issue: stability)", source=S, cost_s=6.0)
 def exp_thesis_on_physical(ctx: ExperimentContext) -> ExperimentResult:
     r = _result("thesis_on_physical", "Computed torque on Φ = θ + V/L on the physical arm", "ch. III")
     stab = {}
