@@ -171,15 +171,21 @@ def test_results_json_schema_and_counts(two_runs):
 def test_crash_gives_nonzero_exit_naming_the_experiment(fakes, tmp_path, capsys):
     parser = argparse.ArgumentParser()
     report.add_arguments(parser)
-    args = parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.crash,{SYS}.dies,{SYS}.quick",
-                              "--jobs", "2", "--no-video"])
+    args = parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.crash,{SYS}.dies,{SYS}.quick,"
+                              f"{SYS}.lambda", "--jobs", "2", "--no-video"])
     assert args.video is False and args.jobs == 2
-    assert report.main(args) == 1
+    # a function a worker cannot import (a lambda) is a crash of that experiment, not of the run
+    registry.experiment(SYS, "lambda", title="fake lambda", reproduces="-", source="seed 999")(lambda ctx: None)
+    try:
+        assert report.main(args) == 1
+    finally:
+        registry.EXPERIMENTS.pop(f"{SYS}.lambda", None)
     err = capsys.readouterr().err
+    assert f"crashed: {SYS}.lambda: could not be sent to a worker process" in err
     assert f"crashed: {SYS}.crash: RuntimeError: boom from the fake experiment" in err
     assert f"crashed: {SYS}.dies: worker process died" in err
     doc = json.loads((tmp_path / "rep" / "results.json").read_text())
-    assert {c["experiment"] for c in doc["summary"]["crashed"]} == {f"{SYS}.crash", f"{SYS}.dies"}
+    assert {c["experiment"] for c in doc["summary"]["crashed"]} == {f"{SYS}.crash", f"{SYS}.dies", f"{SYS}.lambda"}
     # the other one still ran and is reported
     assert doc["summary"]["counts"] == {"match": 1, "explained": 0, "mismatch": 0}
     assert [e["id"] for e in doc["results"]] == [f"{SYS}.quick.gain"]
@@ -298,3 +304,22 @@ def test_grouping_by_source_document():
     groups = report._groups({"experiments": recs})
     assert [(h, [s for s, _ in st]) for h, st in groups] == [("seed 007 (Author 1999)", ["a", "b"]),
                                                             ("seed 010", ["c"])]
+
+
+@pytest.mark.slow
+def test_quick_reproduction_of_the_real_systems(tmp_path):
+    """Acceptance (issue 4): ``reproduce --quick`` over every registered system: no crash, every system
+    covered, the schema, every ``explained`` backed by an errata entry, the page loads, <= 90 s."""
+    doc = report.reproduce(tmp_path / "report", quick=True, progress=False)
+    s = doc["summary"]
+    assert s["crashed"] == [], s["crashed"]
+    real = {e.system for e in registry.EXPERIMENTS.values() if not e.system.startswith("zz_")}
+    assert real, "no system registers an experiment"
+    assert {r["system"] for r in doc["experiments"]} == real          # one quick experiment per system at least
+    for e in doc["results"]:
+        assert tuple(e) == report.ENTRY_KEYS and e["status"] in report.STATUSES
+    assert sum(s["counts"].values()) == len(doc["results"]) > 0
+    assert s["problems"] == [], "\n".join(s["problems"])
+    if "page_check" in s:
+        assert s["page_check"]["ok"], s["page_check"]
+    assert s["total_time_s"] <= 90.0, f"--quick took {s['total_time_s']:.0f} s (budget 90 s): {s['runtime_s']}"

@@ -231,6 +231,10 @@ def _run_pool_inner(exps, out_dir: Path, *, quick: bool, video: bool, jobs: int,
                 except BrokenProcessPool:
                     broken.append(e)
                     continue
+                except Exception as exc:  # noqa: BLE001 -- e.g. the experiment function cannot be pickled
+                    out[e.id] = {"id": e.id, "ok": False, "runtime_s": 0.0, "log": "",
+                                 "error": f"could not be sent to a worker process: {type(exc).__name__}: {exc}",
+                                 "traceback": "".join(traceback.format_exception(exc))}
                 bar.set_postfix_str(e.id, refresh=False)
                 bar.update(1)
                 if not out[e.id]["ok"]:
