@@ -17,6 +17,10 @@ about y set to c_rr·mm·Rr², see :func:`build_spec`).  "0 V applied" (sec. 3) 
 terminals shorted by the amplifier (V = 0 across the armature), so back-EMF current brakes the
 wheel relative to the rod: this is the only damping in the model.
 
+Experiments: ``pogo.free_swing`` (quick), ``pogo.feasibility``, ``pogo.crossval``, ``pogo.balance``;
+CLI ``mjarm run pogo``; :class:`SweepAdapter` implements mjarm.sweep's adapter protocol for
+``mjarm sweep pogo`` (factors e.g. kappa, mw; metrics max_angle_deg, fine_angle_deg, inertia_ratio).
+
 Integrator: ``Euler`` (semi-implicit) at h = 0.5 ms.  MuJoCo integrates the dcmotor current
 exactly over a step under Euler/implicitfast (first order only under RK4, where the activation
 is advanced with the stage derivatives); the mechanical part is first order in h under Euler, and
@@ -538,7 +542,6 @@ def exp_free_swing(ctx: ExperimentContext) -> ExperimentResult:
     bin_hz = _dft_bin(p)
     band = grid_swing_frequencies(p) if not ctx.quick else None
     # diagnostic (not a fit): the report's mp without the perpendicular pair 2·mw
-    c_nop = dataclasses.replace(c)
     mp_nop = c.mr * c.beta + c.gamma * (c.mm + c.me)
     f_nop = math.sqrt(mp_nop * c.g * c.l / c.Ipa) / (2 * math.pi)
     res.crossval["swing_alpha1_mujoco_vs_reference"] = {
