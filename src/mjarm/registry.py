@@ -16,7 +16,11 @@ from pathlib import Path
 
 @dataclasses.dataclass(frozen=True)
 class ExperimentContext:
-    """What an experiment gets: where to write figures, and whether to run the quick variant."""
+    """What an experiment gets: where to write figures, and whether to run the quick variant.
+
+    ``out_dir`` is the system's own directory (the report passes ``report/<system>/``): write
+    figures and videos directly into it.
+    """
 
     out_dir: Path
     quick: bool = False

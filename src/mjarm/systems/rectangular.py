@@ -625,7 +625,7 @@ ROBUSTNESS_FIGURES = {
 
 
 def _fig_dir(ctx: ExperimentContext) -> Path:
-    d = Path(ctx.out_dir) / SYSTEM
+    d = Path(ctx.out_dir)
     d.mkdir(parents=True, exist_ok=True)
     return d
 
