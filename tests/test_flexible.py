@@ -268,6 +268,13 @@ def test_model_invariants_named_camera_keyframe_no_warnings():
     assert np.all(np.isfinite(d.qpos))
 
 
+def test_physical_run_is_deterministic():
+    """Same inputs, same trajectory, bit for bit (exact equality; one simulation loop, mjarm.sim)."""
+    a = fx.run_physical(2.115, controller="shaped", duration=0.5)
+    b = fx.run_physical(2.115, controller="shaped", duration=0.5)
+    assert np.array_equal(a.qpos, b.qpos) and np.array_equal(a.current, b.current)
+
+
 def test_tip_coordinates_of_a_rigid_rotation():
     """Straight beam rotated by θ: V = 0, Φ = θ, tip at L·(cos θ, sin θ)."""
     m = fx.physical_model(0.0)

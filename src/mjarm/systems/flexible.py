@@ -539,32 +539,26 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
                     move_end=ctl.duration)
     else:
         raise ParameterError("controller", controller, "'thesis' or 'shaped'")
-    ctl.reset(model, data)
-    nsteps = int(round(duration / model.opt.timestep))
-    nrec = nsteps // record_every + 1
-    out = {k: np.full(nrec, np.nan) for k in ("t", "theta", "V", "phi", "current", "torque", "PL")}
-    qpos = np.full((nrec, model.nq), np.nan)
+    from ..errors import NonFiniteStateError
+    from ..sim import Signal, simulate
     jac = np.zeros((3, model.nv))
-    diverged = None
-    i = 0
-    for k in range(nsteps + 1):
-        if k % record_every == 0:
-            th, thd, V, Vd, phi = tip_coordinates(model, data, jac)
-            for key, val in (("t", data.time), ("theta", th), ("V", V), ("phi", phi), ("current", drive.current),
-                             ("torque", data.ctrl[0]), ("PL", drive.PL)):
-                out[key][i] = val
-            qpos[i] = data.qpos
-            i += 1
-            if not (np.all(np.isfinite(data.qpos)) and abs(th) < 20 and abs(V) < 2 * TABLE1.si("L")):
-                diverged = float(data.time)
-                break
-        if k == nsteps:
-            break
-        ctl(model, data)
-        mujoco.mj_step(model, data)
-    return PhysicalRun(t=out["t"][:i], theta=out["theta"][:i], V=out["V"][:i], phi=out["phi"][:i],
-                       current=out["current"][:i], torque=out["torque"][:i], PL=out["PL"][:i],
-                       qpos=qpos[:i], diverged_at=diverged, meta=meta)
+    signals = {
+        "tip": Signal(lambda m, d: np.array(tip_coordinates(m, d, jac)), "rad, rad/s, m, m/s, rad"),
+        "current": Signal(lambda m, d: drive.current, "mA"),
+        "torque": Signal(lambda m, d: d.ctrl[0], "N·m"),
+        "PL": Signal(lambda m, d: drive.PL, "Pa"),
+        "qpos": Signal(lambda m, d: d.qpos.copy(), "rad"),
+    }
+    try:
+        tr = simulate(model, data, ctl, duration=duration, signals=signals, record_every=record_every,
+                      system=SYSTEM, meta=meta)
+    except NonFiniteStateError as exc:
+        nan = np.full(1, np.nan)
+        return PhysicalRun(t=np.array([exc.time_s]), theta=nan, V=nan, phi=nan, current=nan, torque=nan, PL=nan,
+                           qpos=np.full((1, model.nq), np.nan), diverged_at=exc.time_s, meta=meta)
+    tip = tr["tip"]
+    return PhysicalRun(t=tr.t, theta=tip[:, 0], V=tip[:, 2], phi=tip[:, 4], current=tr["current"],
+                       torque=tr["torque"], PL=tr["PL"], qpos=tr["qpos"], diverged_at=None, meta=meta)
 
 
 def motion_metrics(t, y, target, *, after: float = 0.0, band: float = 0.02) -> dict:
