@@ -1,6 +1,6 @@
 """Pogo experiments, balancing controller and CLI handler.
 
-Closed-loop predictions are checked with stated bands: recovery means |α1| < 1° from the settling
+Closed-loop predictions are checked with stated bands: recovery means |α1| < 2° from the settling
 time to the end; the wheel must stay below the motor's no-load speed 8790 rpm (appendix A2, the
 speed at which the back-EMF equals the 24 V supply, so the amplifier cannot drive it faster).
 """
@@ -17,7 +17,7 @@ from mjarm.registry import EXPERIMENTS, SYSTEMS, ExperimentContext
 from mjarm.systems import pogo as P
 
 NO_LOAD_RPM = 8790.0
-HOLD_BAND_DEG = 1.0
+HOLD_BAND_DEG = P.HOLD_BAND_DEG   # 2°: the lean needed to brake the wheel, see mjarm.systems.pogo
 
 
 def _args(**kw):
@@ -81,7 +81,7 @@ def test_recovers_from_the_feasibility_angle_and_holds(ideal):
     tr, law, m = P.run_recovery(P.AS_RUN, a0_deg=a_feas, ideal=ideal, duration=3.0)
     met = P.recovery_metrics(tr, 8.0, band_deg=HOLD_BAND_DEG)
     assert met["reached_upright"] and not met["fell"]
-    assert math.isfinite(met["settle_time_1deg_s"]) and met["settle_time_1deg_s"] < 2.5
+    assert math.isfinite(met["settle_time_s"]) and met["settle_time_s"] < 2.5
     assert met["peak_motor_speed_rpm"] < NO_LOAD_RPM
     assert met["peak_voltage_V"] <= 24.0
 

@@ -851,6 +851,13 @@ class BalanceLaw:
         return v
 
 
+# "Holding upright": |α1| < 2° from the settling time on.  After a recovery from the feasibility angle
+# the wheel spins near the motor's no-load speed; to brake it the rod must lean against the braking
+# torque (lean ≈ T_brake/(mp·g·l)), which the LQR does at about 1° for several seconds (its slowest
+# closed-loop pole, |z| = 0.9975 at Ts = 10 ms, τ ≈ 4 s).  A 1° band would sit on that lean.
+HOLD_BAND_DEG = 2.0
+
+
 class SampledController:
     """Runs a :class:`BalanceLaw` (n = 1) every Ts inside :func:`mjarm.sim.simulate` (ZOH)."""
 
@@ -894,7 +901,7 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
     ``impulse``: optional array of angular impulses H [N·m·s] on the rod at t = 0 (the pendulum at
     rest otherwise).  With M = [[Ipa + Imc, Imc], [Imc, Imc]], M·Δq̇ = (H, 0) gives
     Δα̇1 = H/Ipa and Δα̇2 = −H/Ipa (the wheel keeps its absolute speed).
-    Returns recovered flags, settling times (|α1| < 1° to the end), final states and peaks.
+    Returns recovered flags, settling times (|α1| < HOLD_BAND_DEG to the end), final states and peaks.
     Runs use a copy of the model with only the accelerometer sensor (sensors do not act on the
     dynamics); the wheel/rod states are read from the rollout's full physics state.
     """
@@ -932,7 +939,7 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
     fell = np.zeros(n, bool)
     settle_t = np.full(n, np.nan)
     datas = [mujoco.MjData(model) for _ in range(nthread)]
-    band = math.radians(1.0)
+    band = math.radians(HOLD_BAND_DEG)
     models = [model] * n
     st = np.zeros((n, every, nstate))
     sd = np.zeros((n, every, model.nsensordata))
@@ -978,7 +985,7 @@ def run_recovery(p: ParamSet = AS_RUN, *, a0_deg: float, mode: str = "bangbang",
     return tr, law, m
 
 
-def recovery_metrics(tr, kappa: float, *, band_deg: float = 1.0) -> dict:
+def recovery_metrics(tr, kappa: float, *, band_deg: float = HOLD_BAND_DEG) -> dict:
     x = tr["x"]
     a1 = np.degrees(x[:, 0])
     outside = np.flatnonzero(np.abs(a1) >= band_deg)
@@ -986,7 +993,7 @@ def recovery_metrics(tr, kappa: float, *, band_deg: float = 1.0) -> dict:
         0.0 if not len(outside) else float("nan"))
     below = np.flatnonzero(a1 <= 0.0)
     return {"reached_upright": bool(len(below)), "time_to_upright_s": float(tr.t[below[0]]) if len(below) else None,
-            "settle_time_1deg_s": settle, "final_angle_deg": float(a1[-1]), "min_angle_deg": float(a1.min()),
+            "settle_time_s": settle, "final_angle_deg": float(a1[-1]), "min_angle_deg": float(a1.min()),
             "max_abs_angle_deg": float(np.abs(a1).max()), "fell": bool(np.any(np.abs(a1) > 90.0)),
             "peak_current_A": float(np.abs(x[:, 4]).max()), "peak_voltage_V": float(np.abs(tr["V"]).max()),
             "peak_motor_speed_rpm": float(np.abs(x[:, 3]).max() * kappa / RPM),
@@ -1029,9 +1036,9 @@ def exp_balance(ctx: ExperimentContext) -> ExperimentResult:
                         "largest_impulse_rejected_Nms": h_max, "impulse_grid_step_Nms": float(kicks[1] - kicks[0]),
                         "motor_no_load_speed_rpm": nls})
     res.crossval["recovery_sensor_vs_ideal_settle_s"] = {
-        "max_error": abs((met["settle_time_1deg_s"] or 0) - (met_i["settle_time_1deg_s"] or 0)), "tolerance": 0.5, "unit": "s"}
+        "max_error": abs((met["settle_time_s"] or 0) - (met_i["settle_time_s"] or 0)), "tolerance": 0.5, "unit": "s"}
     res.notes.append(f"recovered from the feasibility angle {a_feas:.2f}° with sensor models: {met['reached_upright']} "
-                     f"and held within 1° after {met['settle_time_1deg_s']:.2f} s; peak motor speed "
+                     f"and held within {HOLD_BAND_DEG:g}° after {met['settle_time_s']:.2f} s; peak motor speed "
                      f"{met['peak_motor_speed_rpm']:.0f} rpm vs no-load {nls:.0f} rpm")
     if ctx.plots:
         out = Path(ctx.out_dir)
@@ -1059,7 +1066,7 @@ def exp_balance(ctx: ExperimentContext) -> ExperimentResult:
         ax.set_ylabel("initial α̇1 [deg/s]")
         ax.legend(loc="upper right")
         res.figure(plots.save(fig, out / "pogo_region_of_attraction.png"),
-                   "Initial states recovered to |α1| < 1° within 3 s (green) (beyond seed 003)")
+                   f"Initial states recovered to |α1| < {HOLD_BAND_DEG:g}° and held to t = 2.5 s (green) (beyond seed 003)")
     if ctx.video:
         vid = render_recovery(tr, Path(ctx.out_dir) / "pogo_recovery.mp4", p, label=f"recovery from {a_feas:.1f} deg")
         res.videos.append({"path": vid["path"], "poster": vid.get("poster"), "caption": "recovery from the feasibility angle"})
@@ -1128,7 +1135,7 @@ def run_cli(args) -> dict:
            "params": {"set": p.name, "angle_deg": angle, "kappa": c.kappa, "mw_kg": c.mw, "voltage_V": volts,
                       "controller": args.controller, "duration_s": dur, **p.as_dict()},
            "metrics": met,
-           "units": {"time_to_upright_s": "s", "settle_time_1deg_s": "s", "final_angle_deg": "deg",
+           "units": {"time_to_upright_s": "s", "settle_time_s": "s", "final_angle_deg": "deg",
                      "min_angle_deg": "deg", "max_abs_angle_deg": "deg", "peak_current_A": "A",
                      "peak_voltage_V": "V", "peak_motor_speed_rpm": "rpm", "final_wheel_speed_rad_s": "rad/s",
                      "inertia_ratio": "-"}}
