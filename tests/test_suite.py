@@ -86,7 +86,7 @@ del _d, _t, _c
 def test_all_tasks_lists_every_landed_domain():
     """ALL_TASKS holds the seed-000 arms and the pogo (their system modules have landed)."""
     domains = {d for d, _ in TASKS}
-    assert {"rectangular", "revolute", "pogo", "flexible", "pickplace"} <= domains
+    assert {"rectangular", "revolute", "pogo", "flexible", "pickplace", "agv"} <= domains
     assert ("rectangular", "unit_step") in TASKS and ("rectangular", "payload_step") in TASKS
     assert set(suite.TASKS_BY_DOMAIN) == domains
     assert len(set(TASKS)) == len(TASKS)
@@ -203,22 +203,24 @@ def test_unknown_options_are_errors():
 # ----------------------------------------------------------------------------------------------
 # The sources' saturation limits: seed 000 ch. III.B (±150 V amplifier, both arms); seed 003 sec. 2.1 /
 # appendix A2 'Vmax = 24' (pogo wheel motor); seed 002 ch. IV.F (valve saturation at 15 mA); seed 001
-# section 8 (joint torques, no limit stated: unbounded).
-ACTION_LIMITS = {"rectangular": 150.0, "revolute": 150.0, "pogo": 24.0, "flexible": 15.0, "pickplace": np.inf}
+# section 8 (joint torques, no limit stated: unbounded); seed 004 (motor voltages, no supply limit in the
+# excerpt: unbounded).
+ACTION_LIMITS = {"rectangular": 150.0, "revolute": 150.0, "pogo": 24.0, "flexible": 15.0, "pickplace": np.inf,
+                 "agv": np.inf}
 
 
 @pytest.mark.parametrize("domain,task", [(d, t) for d, t in TASKS if d in ACTION_LIMITS])
 def test_action_bounds_are_the_source_saturation(domain, task):
     spec = suite.load(domain, task).action_spec()
     if not np.isfinite(ACTION_LIMITS[domain]):
-        assert not hasattr(spec, "minimum") and spec.shape == (3,)      # a plain, unbounded Array
+        assert not hasattr(spec, "minimum")                           # a plain, unbounded Array
         return
     np.testing.assert_array_equal(spec.maximum, ACTION_LIMITS[domain])
     np.testing.assert_array_equal(spec.minimum, -ACTION_LIMITS[domain])
 
 
 def test_every_domain_has_its_source_limit_listed():
-    assert set(suite.TASKS_BY_DOMAIN) <= set(ACTION_LIMITS) | {"agv"}
+    assert set(suite.TASKS_BY_DOMAIN) <= set(ACTION_LIMITS)
 
 
 @pytest.mark.parametrize("domain,task", [(d, t) for d, t in TASKS if np.isfinite(ACTION_LIMITS.get(d, np.inf))])

@@ -19,12 +19,13 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from mjarm import suite  # noqa: E402
+from mjarm.suite import agv as sagv  # noqa: E402
 from mjarm.suite import flexible as sflex  # noqa: E402
 from mjarm.suite import pickplace as spick  # noqa: E402
 from mjarm.suite import pogo as spogo  # noqa: E402
 from mjarm.suite import rectangular as srect  # noqa: E402
 from mjarm.suite import revolute as srev  # noqa: E402
-from mjarm.systems import flexible, pickplace, pogo, rectangular, revolute  # noqa: E402
+from mjarm.systems import agv, flexible, pickplace, pogo, rectangular, revolute  # noqa: E402
 
 MOVE_SIGNALS = ("t", "cr", "crdot", "r", "v", "current")
 CONTROLLER_SIGNALS = ("c", "cdot", "xdot", "km")      # the controller's own state; row 0 is before its first call
@@ -145,3 +146,21 @@ def test_pickplace_mct_cycle_metrics():
     ref = pickplace.run("mct", cycles=1)
     assert abs(r.t[-1] - spick.CYCLE) < 1e-9
     assert pickplace.metrics(r) == pickplace.metrics(ref)
+
+
+@pytest.mark.parametrize("sampled,duration", [(True, sagv.TIME_LIMIT), (False, 0.2)])
+def test_agv_speed_loop_reproduces_run_loop(sampled, duration):
+    """Controller 2 (eq 7.30) as a policy: sampled at Ts (the default control timestep, whole 1.5 s
+    episode) and continuous (``n_sub_steps=1``, a 0.2 s prefix); every signal at every control instant
+    identical to ``agv.run_loop``'s, and so its step metrics."""
+    kw = {} if sampled else {"n_sub_steps": 1, "time_limit": duration}
+    env = suite.load("agv", "speed_step", environment_kwargs=kw)
+    tr = sagv.run_episode(env, sagv.thesis_policy(env))
+    every = int(round(env.control_timestep() / env.physics.timestep()))
+    _, ref = agv.run_loop(controller="2", sampled=sampled, reference=agv.StepReference(sagv.STEP), duration=duration,
+                          record_every=every)
+    assert np.array_equal(tr.t, ref.t)
+    for k in ("motor_speed", "reference", "current", "voltage", "body"):
+        assert np.array_equal(tr[k], ref[k]), k
+    if sampled:
+        assert agv.ref.step_metrics(tr.t, tr["motor_speed"][:, 0]) == agv.ref.step_metrics(ref.t, ref["motor_speed"][:, 0])
