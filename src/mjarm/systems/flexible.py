@@ -1015,11 +1015,33 @@ def exp_hydraulic_step(ctx: ExperimentContext) -> ExperimentResult:
     err, P_end, P_inf = locked_step_error(5.0, 0.1)
     r.crossval["locked_pressure_time"] = {"max_error": err, "tolerance": 1e-6, "unit": "s"}
     r.metrics.update(P_end=P_end, P_inf=P_inf)
+    if ctx.plots:
+        hp = hydraulic_params()
+        P = np.linspace(0.0, 0.999 * P_inf, 400)
+        tc = eb.locked_pressure_time(P, K=hp.K, I=5.0, Ps=hp.Ps, Ctm=hp.Ctm, Vt=hp.Vt, Be=hp.Be)
+        fig, ax = new_figure(1, 1, figsize=(6, 3.5))
+        ax[0, 0].plot(tc * 1e3, P / 1e6, color=COLORS["reference"], lw=3, label="closed form")
+        ts, Ps = locked_step_trace(5.0, 0.1)
+        ax[0, 0].plot(ts * 1e3, Ps / 1e6, color=COLORS["motor"], label="MuJoCo + HydraulicServoDrive")
+        ax[0, 0].set(xlabel="t [ms]", ylabel="P_L [MPa]", title="locked hub, 5 mA step (eqs 2.9-2.10)")
+        ax[0, 0].legend()
+        r.figure(save(fig, Path(ctx.out_dir) / "flexible_hydraulic_step.png"),
+                 "Load pressure after a 5 mA valve step with the hub locked: drive vs closed form")
     return r
 
 
 def locked_step_error(current_mA: float, duration: float, timestep: float = TIMESTEP):
     """Max |t_sim − t_closed_form(P_sim)| of the locked-hub pressure response (MuJoCo + drive)."""
+    ts, Ps = locked_step_trace(current_mA, duration, timestep)
+    hp = hydraulic_params()
+    P_inf = eb.locked_pressure_final(K=hp.K, I=current_mA, Ps=hp.Ps, Ctm=hp.Ctm)
+    sel = Ps < P_inf - 1e-3 * hp.Ps
+    tc = eb.locked_pressure_time(Ps[sel], K=hp.K, I=current_mA, Ps=hp.Ps, Ctm=hp.Ctm, Vt=hp.Vt, Be=hp.Be)
+    return float(np.max(np.abs(tc - ts[sel]))), float(Ps[-1]), P_inf
+
+
+def locked_step_trace(current_mA: float, duration: float, timestep: float = TIMESTEP):
+    """(t, P_L) of a valve current step with the hub locked (θ̇ = 0 held exactly)."""
     spec = build_spec(n_segments=2, gravity=False, timestep=timestep)
     spec.joint("hub").range = [-1e-9, 1e-9]
     model = spec.compile()
@@ -1037,38 +1059,44 @@ def locked_step_error(current_mA: float, duration: float, timestep: float = TIME
         data.qvel[hub] = 0.0
         ts.append(data.time)
         Ps.append(drive.PL)
-    ts, Ps = np.array(ts), np.array(Ps)
-    P_inf = eb.locked_pressure_final(K=hp.K, I=current_mA, Ps=hp.Ps, Ctm=hp.Ctm)
-    sel = Ps < P_inf - 1e-3 * hp.Ps
-    tc = eb.locked_pressure_time(Ps[sel], K=hp.K, I=current_mA, Ps=hp.Ps, Ctm=hp.Ctm, Vt=hp.Vt, Be=hp.Be)
-    return float(np.max(np.abs(tc - ts[sel]))), float(Ps[-1]), P_inf
+    return np.array(ts), np.array(Ps)
 
 
 @experiment(SYSTEM, "thesis_on_physical", title="The thesis controller on the physical MuJoCo arm",
             reproduces="ch. III controller on the real arm (issue: stability)", source=S, cost_s=6.0)
 def exp_thesis_on_physical(ctx: ExperimentContext) -> ExperimentResult:
     r = _result("thesis_on_physical", "Computed torque on Φ = θ + V/L on the physical arm", "ch. III")
-    stab = {}
+    stab, runs = {}, {}
     for load in LOADS:
         m = physical_model(load)
         A, B, Cphi, Cth = linear_plant(m)
         z = transmission_zeros(A, B, Cphi)
-        zr = np.sort(z.real)[::-1]
         stab[f"{load:g}"] = {"max_real_zero_tau_to_phi": float(np.max(z.real)),
-                             "rhp_zeros": [complex(x) for x in z if x.real > 1e-6][:4],
-                             "erls_zeros": [complex(x) for x in erls_zeros(load)],
+                             "rhp_zeros_re_im": [[float(x.real), float(x.imag)] for x in z if x.real > 1e-6][:4],
+                             "erls_zeros_re_im": [[float(x.real), float(x.imag)] for x in erls_zeros(load)],
                              "max_real_zero_tau_to_theta": float(np.max(transmission_zeros(A, B, Cth).real))}
         run = run_physical(load, controller="thesis", kv=8.0, kp=16.0, duration=3.0, saturate=False)
         stab[f"{load:g}"]["simulation_diverged_at_s"] = run.diverged_at
         stab[f"{load:g}"]["max_abs_V_m"] = float(np.nanmax(np.abs(run.V)))
         stab[f"{load:g}"]["final_phi_rad"] = float(run.phi[-1])
-        stab[f"{load:g}"]["least_stable_zeros"] = [complex(x) for x in zr[:0]] or [complex(x) for x in
-                                                   sorted(z, key=lambda x: -x.real)[:3]]
+        runs[load] = run
         r.add(_cmp(f"physical.thesis.rhp_zero.{load:g}kg", "ch. III on the physical arm",
                    f"largest real part of the zeros of τ→Φ, {load:g} kg", "1/s", [-1e6, 0.0],
                    float(np.max(z.real)), errata="E002-11",
                    note="a right-half-plane zero: computed torque on Φ leaves unstable internal dynamics"))
     r.metrics["stability"] = stab
+    if ctx.plots:
+        fig, ax = new_figure(2, 1, figsize=(7, 5), sharex=True)
+        for i, (load, run) in enumerate(runs.items()):
+            ax[0, 0].plot(run.t, run.phi, color=AXIS_COLORS[i], label=f"{load:g} kg")
+            ax[1, 0].plot(run.t, run.V, color=AXIS_COLORS[i])
+        ax[0, 0].axhline(1.0, color=COLORS["command"], ls="--", lw=0.8)
+        ax[0, 0].set(ylabel="Φ [rad]", title="thesis controller (Kv=8, Kp=16) on the MuJoCo arm")
+        ax[0, 0].legend()
+        ax[1, 0].set(xlabel="t [s]", ylabel="V [m]")
+        r.figure(save(fig, Path(ctx.out_dir) / "flexible_thesis_on_physical.png"),
+                 "The thesis controller (ch. III, cf. Figs 4.1-4.3) on the physical MuJoCo arm: the tip "
+                 "does not settle (unstable internal dynamics, E002-11)")
     r.notes.append("τ→Φ has a real right-half-plane zero on the physical arm (non-minimum phase): computed "
                    "torque on Φ inverts it and leaves an unstable internal dynamics; the ERLS one-mode model's "
                    "zeros are on the imaginary axis (B44 > 0), so the thesis saw no instability.")
