@@ -12,7 +12,7 @@
   <worldbody>
     <light name="key" pos="0.6 -0.8 1.2" dir="-0.4 0.6 -0.7" diffuse="0.6 0.6 0.6"/>
     <geom name="floor" type="plane" pos="0 0 -0.02" size="1 1 0.01" material="floor" contype="0" conaffinity="0"/>
-    <camera name="overview" pos="1.1 -1.1 0.9" xyaxes="0.707 0.707 0 -0.3 0.3 0.905"/>
-    <camera name="side" pos="0.2 -1.4 0.45" xyaxes="1 0 0 0 0 1"/>
+    <camera name="overview" pos="1.7 -1.7 1.3" xyaxes="0.7255 0.6882 0.0102 -0.2545 0.2545 0.933"/>
+    <camera name="side" pos="0.25 -2.0 0.45" xyaxes="1 0 0 0 0 1"/>
   </worldbody>
 </mujoco>
