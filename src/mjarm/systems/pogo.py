@@ -221,9 +221,13 @@ def state_signals(model) -> dict:
     qa, qw, da, dw = _ids(model)
     aadr = int(model.actuator("motor").actadr[0])
     iid = int(model.actuator("motor").id)
-    return {"x": Signal(lambda m, d: np.array([d.qpos[qa], d.qpos[qw], d.qvel[da], d.qvel[dw], d.act[aadr]]),
-                        "rad, rad, rad/s, rad/s, A"),
-            "V": Signal(lambda m, d: d.ctrl[iid], "V")}
+    buf = np.empty(5)           # reused every record (simulate copies it into its own array)
+
+    def x(m, d):
+        buf[0], buf[1], buf[2], buf[3], buf[4] = d.qpos[qa], d.qpos[qw], d.qvel[da], d.qvel[dw], d.act[aadr]
+        return buf
+
+    return {"x": Signal(x, "rad, rad, rad/s, rad/s, A"), "V": Signal(lambda m, d: d.ctrl[iid], "V")}
 
 
 class ConstantVoltage:
