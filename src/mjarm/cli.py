@@ -57,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
             mod = importlib.import_module(f"mjarm.{module}")
             mod.add_arguments(sp)
             sp.set_defaults(_main=mod.main)
-        except ImportError:  # pragma: no cover - optional module absent
+        except (ImportError, AttributeError):  # pragma: no cover - optional module absent or incomplete
             sp.set_defaults(_main=None)
     bench = sub.add_parser("bench", help="per-step cost: raw mj_step, controlled step, reference")
     bench.add_argument("--steps", type=int, default=20000)
