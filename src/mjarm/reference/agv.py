@@ -292,6 +292,9 @@ def closed_loop_step(L, t_end: float = 3.0, n: int = 300001):
     t = np.linspace(0, t_end, n)
     ssys = ct.ss(T)
     A, B, C, D = (np.asarray(x, float) for x in (ssys.A, ssys.B, ssys.C, ssys.D))
+    from scipy.linalg import matrix_balance
+    A, Tb = matrix_balance(A)                 # diagonal similarity: better-conditioned eigenvectors
+    B, C = np.linalg.solve(Tb, B), C @ Tb
     lam, V = np.linalg.eig(A)
     if np.any(np.abs(lam) < 1e-12) or np.linalg.cond(V) > 1e10:
         r = ct.step_response(T, t)

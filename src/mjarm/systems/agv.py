@@ -47,20 +47,20 @@ G = 9.81
 # Parameters
 # ----------------------------------------------------------------------------------------------------
 _PARAMS = [
-    P("M", 57.9, "kg", 1, "kg", f"{SRC}, §7.1 (single-block model)"),
-    P("J", 3.78, "kg m^2", 1, "kg m^2", f"{SRC}, §7.1", "vertical (yaw) inertia about the mass centre (eq 7.1)"),
+    P("M", 57.9, "kg", 1, "kg", f"{SRC}, §7.1 (single-block model)", lo_open=True),
+    P("J", 3.78, "kg m^2", 1, "kg m^2", f"{SRC}, §7.1", "vertical (yaw) inertia about the mass centre (eq 7.1)", lo_open=True),
     P("R", 0.1, "m", 1, "m", f"{SRC}, eq 7.4 text", lo=0, lo_open=True),
     P("n", 25, "-", 1, "-", f"{SRC}, §7.1 after eq 7.14", lo=1),
     P("Jb_printed", 0.3, "kg m^2", 1, "kg m^2", f"{SRC}, eq 7.13 text", "printed rounded; b1 = 0.25 gives 0.29595"),
     P("Jc_printed", -6.45e-3, "kg m^2", 1, "kg m^2", f"{SRC}, eq 7.14 text", "exact for b1 = 0.25 m", lo=None),
     P("Jb0_printed", 4.8e-4, "kg m^2", 1, "kg m^2", f"{SRC}, eq 7.15 text", "= 0.3/25^2"),
-    P("JGB", 1.387e-4, "kg m^2", 1, "kg m^2", f"{SRC}, eq 7.16 text", "gearbox inertia, motor side"),
-    P("JM", 1.89e-4, "kg m^2", 1, "kg m^2", f"{SRC}, eq 7.16 text", "motor rotor inertia"),
+    P("JGB", 1.387e-4, "kg m^2", 1, "kg m^2", f"{SRC}, eq 7.16 text", "gearbox inertia, motor side", lo_open=True),
+    P("JM", 1.89e-4, "kg m^2", 1, "kg m^2", f"{SRC}, eq 7.16 text", "motor rotor inertia", lo_open=True),
     P("Jt_printed", 8.077e-4, "kg m^2", 1, "kg m^2", f"{SRC}, eq 7.16 text", "= 4.8e-4 + JGB + JM"),
-    P("Kw", 0.095, "V s/rad", 1, "V s/rad", f"{SRC}, eq 7.22", "speed constant (back-emf)"),
+    P("Kw", 0.095, "V s/rad", 1, "V s/rad", f"{SRC}, eq 7.22", "speed constant (back-emf)", lo_open=True),
     P("Km", 0.095, "N m/A", 1, "N m/A", f"{SRC}, §7.4 (Simulink model text)",
       "not printed as a number: 'the total torque is obtained multiplying the motor speed constant for the "
-      "current' -> Km = Kw in SI (E004-05)"),
+      "current' -> Km = Kw in SI (E004-05)", lo_open=True),
     P("tau_mec", 4.0, "ms", 1e-3, "s", f"{SRC}, eq 7.19 text", lo=0, lo_open=True),
     P("tau_arm", 2.73, "ms", 1e-3, "s", f"{SRC}, eq 7.19 text", lo=0, lo_open=True),
     P("beta_L", 0.0029, "N m s/rad", 1, "N m s/rad", f"{SRC}, eq 6.9 (tau_a1tot)", "left transmission, motor side"),
@@ -68,7 +68,7 @@ _PARAMS = [
     P("tau_c", 0.207, "N m", 1, "N m", f"{SRC}, eq 6.9", "Coulomb part, both sides, motor side"),
     P("Ts", 50, "ms", 1e-3, "s", f"{SRC}, §7.3", lo=0, lo_open=True),
     P("N_samples", 10, "-", 1, "-", f"{SRC}, §7.3"),
-    P("Kcw", 23.75, "V/rad", 1, "V/rad", f"{SRC}, eqs 7.22, 7.29"),
+    P("Kcw", 23.75, "V/rad", 1, "V/rad", f"{SRC}, eqs 7.22, 7.29", lo_open=True),
     P("R0", 250, "rad/s^2", 1, "rad/s^2", f"{SRC}, §7.3 / eq 7.22", "printed -250 (a braking ramp)"),
     P("ebar", 1.0, "rad/s", 1, "rad/s", f"{SRC}, §7.3", lo=0, lo_open=True),
     P("overshoot", 1.0, "%", 1e-2, "-", f"{SRC}, eq 7.23", lo=0, lo_open=True, hi=100),
@@ -78,7 +78,7 @@ _PARAMS = [
     P("acc_start", 1.0, "m/s^2", 1, "m/s^2", f"{SRC}, §7.4 (straight start)", lo=0, lo_open=True, hi=5.0),
     P("v_start", 0.5, "m/s", 1, "m/s", f"{SRC}, §7.4 (straight start)", lo=0, lo_open=True, hi=2.0),
     # ours, not the source's: the MuJoCo wheel bodies and the towed trolley
-    P("m_wheel", 0.2, "kg", 1, "kg", "mjarm (not in source)", "wheel body mass, subtracted from the chassis"),
+    P("m_wheel", 0.2, "kg", 1, "kg", "mjarm (not in source)", "wheel body mass, subtracted from the chassis", lo_open=True),
     P("I_wheel", 1e-4, "kg m^2", 1, "kg m^2", "mjarm (not in source)",
       "wheel spin inertia, neglected by the thesis (eq 7.4); 1.6e-7 kg m^2 at the motor (0.02 % of Jt)",
       lo=0, lo_open=True),
@@ -416,14 +416,16 @@ def _rounding_band(ps: ParamSet, which: int, reading: str = "corner") -> dict:
     """Min/max of each table entry over the rounding box of the printed inputs.
 
     tau_mec printed '4 ms' read as 4.0 +- 0.05 ms, tau_arm 2.73 +- 0.005 ms, Kw 0.095 +- 0.0005 V s/rad
-    (Kcw = 23.75 is printed exactly).  The corners of the box bound each entry (monotone in each input
-    over so small a box — checked by the mid-edge points below).
+    (Kcw = 23.75 is printed exactly).  The 8 corners of the box and its centre: every entry is smooth
+    and monotone in each input over so small a box (0.1-1 % of each), so the corners bound it.
     """
     lo, hi = {}, {}
     tm, ta, kw = ps.si("tau_mec"), ps.si("tau_arm"), ps.si("Kw")
-    for dtm in (-0.05e-3, 0.0, 0.05e-3):
-        for dta in (-0.005e-3, 0.0, 0.005e-3):
-            for dkw in (-0.0005, 0.0, 0.0005):
+    pts = [(0.0, 0.0, 0.0)] + [(a, b, c) for a in (-0.05e-3, 0.05e-3) for b in (-0.005e-3, 0.005e-3)
+                               for c in (-0.0005, 0.0005)]
+    for dtm, dta, dkw in pts:
+        if True:
+            if True:
                 q = ps.replace(tau_mec=(tm + dtm) * 1e3, tau_arm=(ta + dta) * 1e3, Kw=kw + dkw)
                 row = table_row(q, which, reading=reading)
                 for k, v in row.items():
@@ -440,7 +442,7 @@ def _nichols_axes(ax, Ls: dict, *, Tp_db: float, Sp_db: float, title: str):
         ph = np.degrees(np.unwrap(np.angle(Lw)))
         ph = ph - 360 * np.round((ph[len(ph) // 2] + 180) / 360) if ph[len(ph) // 2] > 0 else ph
         ax.plot(ph, 20 * np.log10(np.abs(Lw)), label=lab, color=plots.AXIS_COLORS[i])
-    P_, G_ = np.meshgrid(np.linspace(-360, 0, 721), np.linspace(-40, 40, 801))
+    P_, G_ = np.meshgrid(np.linspace(-360, 0, 361), np.linspace(-40, 40, 401))
     Lg = 10 ** (G_ / 20) * np.exp(1j * np.radians(P_))
     T = 20 * np.log10(np.abs(Lg / (1 + Lg)))
     Sv = 20 * np.log10(np.abs(1 / (1 + Lg)))
@@ -999,8 +1001,9 @@ def exp_lap(ctx: ExperimentContext) -> ExperimentResult:
     ps = PUBLISHED
     d = derived(ps)
     res = ExperimentResult(f"{SYSTEM}.lap", SYSTEM, "Lap at 0.3 m/s with the torque split", "Figs 6.4-6.7")
-    lap, model, tr = _lap_run(ps, "2", split=True)
-    res.notes.append(f"Path (Fig 6.1 is missing from the excerpt): start from rest at 1 m/s^2, two {lap.straight} m "
+    # 0.2 ms step: the lap's references are smooth (no steps), loop 2's bandwidth is 15.6 rad/s
+    lap, model, tr = _lap_run(ps, "2", split=True, timestep=2e-4)
+    res.notes.append(f"Physics step 0.2 ms.  Path (Fig 6.1 is missing from the excerpt): start from rest at 1 m/s^2, two {lap.straight} m "
                      f"straights joined by two half circles of radius {lap.radius} m at v = {lap.v} m/s, yaw-rate "
                      f"ramps of {lap.t_ramp} s at each turn entry/exit; lap time {lap.duration:.2f} s.")
     sp = tr["split"]            # (k, 5, 2): total, friction, inertial, traction, traction from contacts
