@@ -123,5 +123,17 @@ def _params(args) -> int:
     return 0
 
 
+def entry() -> None:
+    """Console entry point: ``main`` plus a quiet exit when stdout is closed early (``| head``)."""
+    import os
+    try:
+        code = main()
+        sys.stdout.flush()
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 0
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
