@@ -989,15 +989,23 @@ def run_recovery(p: ParamSet = AS_RUN, *, a0_deg: float, mode: str = "bangbang",
     return tr, law, m
 
 
+def _settle(t, a1_deg, band_deg: float) -> float:
+    """First time after which |α1| stays below ``band_deg`` (nan if it is outside at the end)."""
+    outside = np.flatnonzero(np.abs(a1_deg) >= band_deg)
+    if not len(outside):
+        return 0.0
+    return float(t[outside[-1] + 1]) if outside[-1] + 1 < len(t) else float("nan")
+
+
 def recovery_metrics(tr, kappa: float, *, band_deg: float = HOLD_BAND_DEG) -> dict:
+    """Metrics of one run: ``settle_time_s`` in the ``band_deg`` band (default HOLD_BAND_DEG = 2°),
+    ``settle_time_1deg_s`` in a 1° band (nan while the rod still leans ~1° to brake the wheel)."""
     x = tr["x"]
     a1 = np.degrees(x[:, 0])
-    outside = np.flatnonzero(np.abs(a1) >= band_deg)
-    settle = float(tr.t[outside[-1] + 1]) if len(outside) and outside[-1] + 1 < len(tr.t) else (
-        0.0 if not len(outside) else float("nan"))
     below = np.flatnonzero(a1 <= 0.0)
     return {"reached_upright": bool(len(below)), "time_to_upright_s": float(tr.t[below[0]]) if len(below) else None,
-            "settle_time_s": settle, "final_angle_deg": float(a1[-1]), "min_angle_deg": float(a1.min()),
+            "settle_time_s": _settle(tr.t, a1, band_deg), "settle_time_1deg_s": _settle(tr.t, a1, 1.0),
+            "final_angle_deg": float(a1[-1]), "min_angle_deg": float(a1.min()),
             "max_abs_angle_deg": float(np.abs(a1).max()), "fell": bool(np.any(np.abs(a1) > 90.0)),
             "peak_current_A": float(np.abs(x[:, 4]).max()), "peak_voltage_V": float(np.abs(tr["V"]).max()),
             "peak_motor_speed_rpm": float(np.abs(x[:, 3]).max() * kappa / RPM),
@@ -1139,7 +1147,7 @@ def run_cli(args) -> dict:
            "params": {"set": p.name, "angle_deg": angle, "kappa": c.kappa, "mw_kg": c.mw, "voltage_V": volts,
                       "controller": args.controller, "duration_s": dur, **p.as_dict()},
            "metrics": met,
-           "units": {"time_to_upright_s": "s", "settle_time_s": "s", "final_angle_deg": "deg",
+           "units": {"time_to_upright_s": "s", "settle_time_s": "s", "settle_time_1deg_s": "s", "final_angle_deg": "deg",
                      "min_angle_deg": "deg", "max_abs_angle_deg": "deg", "peak_current_A": "A",
                      "peak_voltage_V": "V", "peak_motor_speed_rpm": "rpm", "final_wheel_speed_rad_s": "rad/s",
                      "inertia_ratio": "-"}}
