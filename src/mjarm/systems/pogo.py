@@ -740,8 +740,16 @@ def exp_feasibility(ctx: ExperimentContext) -> ExperimentResult:
         "kappa": kap, "mw_kg": mws, "ratio": mj24["ratio"],
         "map_24V_fine_deg": mj24["fine_angle_deg"], "map_24V_coarse_deg": mj24["max_angle_deg"],
         "map_12V_coarse_deg": mj12["max_angle_deg"], "duration_s": FEAS_DURATION})
+    out = Path(ctx.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    import json
+    from ..results import jsonable
+    (out / "pogo_feasibility_map.json").write_text(json.dumps(jsonable({
+        "kappa": kap, "mw_kg": mws, "inertia_ratio": mj24["ratio"], "duration_s": FEAS_DURATION,
+        "mujoco": {"24V_coarse_deg": mj24["max_angle_deg"], "24V_fine_deg": mj24["fine_angle_deg"],
+                   "12V_coarse_deg": mj12["max_angle_deg"]},
+        "reference": {"24V_fine_deg": rf24["fine_angle_deg"], "12V_fine_deg": rf12["fine_angle_deg"]}})))
     if ctx.plots:
-        out = Path(ctx.out_dir)
         for fm, stem, what in ((mj24, "pogo_feasibility_24V", "24 V (text)"),
                                (mj12, "pogo_feasibility_12V", "12 V (listing's Vm)")):
             s, sides = plot_feasibility(fm, out, stem)
