@@ -59,10 +59,12 @@ def test_design_full_rounding_bands(tmp_path):
     res = _run("design", tmp_path, False)
     _check(res)
     bands = res.metrics["rounding_bands"]
-    # E004-04: every Table 7.2 entry lies in its input-rounding band
+    # E004-04: every printed Table 7.2 entry is the rounding (half a unit of its last digit) of some
+    # value inside the band spanned by the rounding of the printed inputs
     for k, sv in agv.TABLE_72.items():
         lo, hi = bands[1][k]
-        assert lo <= sv <= hi, (k, sv, lo, hi)
+        h = agv.HALF_ULP["72"][k]
+        assert lo - h <= sv <= hi + h, (k, sv, lo, hi)
 
 
 @pytest.mark.slow

@@ -693,7 +693,8 @@ def run_loop(ps: ParamSet = PUBLISHED, *, controller: str = "2", sampled: bool =
            "reference": Signal(lambda m, d: np.asarray(reference(d.time), float), "rad/s"),
            "current": Signal(lambda m, d: drive.current(d), "A"),
            "voltage": Signal(lambda m, d: d.ctrl[:2].copy(), "V"),
-           "body": Signal(body_signals, "m, m, rad, m/s, rad/s")}
+           "body": Signal(body_signals, "m, m, rad, m/s, rad/s"),
+           "qpos": Signal(lambda m, d: d.qpos.copy(), "MuJoCo qpos")}
     if split:
         sig["split"] = Signal(lambda m, d: torque_split(m, d, n), "N m (motor side)")
     tr = simulate(model, data, ctl, duration=duration, signals=sig, record_every=record_every, system=SYSTEM,
@@ -1081,7 +1082,9 @@ def exp_lap(ctx: ExperimentContext) -> ExperimentResult:
 
 
 def _replay_qpos(model, tr) -> np.ndarray:
-    """Planar qpos (x, y, z = wheel radius, yaw quaternion, wheel angles unknown -> 0) for renders."""
+    """Recorded qpos for renders (or, for traces without it, the planar pose with wheel angles 0)."""
+    if "qpos" in tr.signals:
+        return tr["qpos"]
     b = tr["body"]
     q = np.zeros((len(tr.t), model.nq))
     q[:, 0], q[:, 1], q[:, 2] = b[:, 0], b[:, 1], 0.1
