@@ -164,3 +164,15 @@ def test_agv_speed_loop_reproduces_run_loop(sampled, duration):
         assert np.array_equal(tr[k], ref[k]), k
     if sampled:
         assert agv.ref.step_metrics(tr.t, tr["motor_speed"][:, 0]) == agv.ref.step_metrics(ref.t, ref["motor_speed"][:, 0])
+
+
+def test_rectangular_control_timestep_choice():
+    """Why the rectangular control timestep is the 10 µs physics step, not the sampling period T: holding the
+    thesis' amplifier output for T = 250 µs (``control_timestep=T``) makes the bang-bang amplifier chatter
+    beyond the 1e-4 in move band on every axis (measured ~1e-3 in), so the move never completes; at 10 µs
+    the steady-state error stays below it (ch. VI.B.1.a: 'of the order of 1e-5 inches')."""
+    env = suite.load("rectangular", "unit_step", environment_kwargs={"control_timestep": rectangular.AS_RUN.v("T")})
+    assert env.control_timestep() == pytest.approx(2.5e-4, rel=1e-12)
+    m = rectangular.metrics(srect.run_episode(env, srect.thesis_policy(env), record_every=1))
+    assert min(m["steady_state_error"]) > rectangular.MOVE_BAND_IN
+    assert math.isnan(m["move_time_s"])
