@@ -92,7 +92,10 @@ def main(argv=None) -> dict:
                 spec = env.action_spec()
                 scale = getattr(mod, "RANDOM_ACTION_SCALE", None)
                 lo = getattr(spec, "minimum", None)
-                lo, hi = (lo, spec.maximum) if lo is not None else (-np.full(spec.shape, scale), np.full(spec.shape, scale))
+                if lo is None:                       # unbounded input: explore within ±RANDOM_ACTION_SCALE
+                    lo, hi = -np.full(spec.shape, scale), np.full(spec.shape, scale)
+                else:
+                    hi = spec.maximum
                 rng = np.random.RandomState(0)
                 policy = lambda ts, lo=lo, hi=hi, rng=rng: rng.uniform(lo, hi)  # noqa: E731
             else:
@@ -101,7 +104,8 @@ def main(argv=None) -> dict:
             row[name] = episode(env, policy)
             row[name]["wall_s"] = round(time.perf_counter() - t0, 3)
         summary[f"{domain}/{task}"] = row
-        print(f"{domain:12s} {task:13s}  random: mean reward {row['random']['mean_reward']:.3f} ({row['random']['ended']})"
+        rnd = row["random"]
+        print(f"{domain:12s} {task:13s}  random: mean reward {rnd['mean_reward']:.3f} ({rnd['ended']})"
               f"   source policy: mean reward {row['source policy']['mean_reward']:.3f}, final "
               f"{row['source policy']['final_reward']:.3f} ({row['source policy']['ended']})")
     summary["render"] = render_episode(Path(args.out), args.quick)

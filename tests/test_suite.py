@@ -95,11 +95,11 @@ def test_all_tasks_lists_every_landed_domain():
 # ----------------------------------------------------------------------------------------------
 # Invariants
 # ----------------------------------------------------------------------------------------------
-_OBJ = [(mujoco.mjtObj.mjOBJ_BODY, "nbody"), (mujoco.mjtObj.mjOBJ_JOINT, "njnt"), (mujoco.mjtObj.mjOBJ_GEOM, "ngeom"),
-        (mujoco.mjtObj.mjOBJ_SITE, "nsite"), (mujoco.mjtObj.mjOBJ_CAMERA, "ncam"), (mujoco.mjtObj.mjOBJ_LIGHT, "nlight"),
-        (mujoco.mjtObj.mjOBJ_MESH, "nmesh"), (mujoco.mjtObj.mjOBJ_TEXTURE, "ntex"), (mujoco.mjtObj.mjOBJ_MATERIAL, "nmat"),
-        (mujoco.mjtObj.mjOBJ_EQUALITY, "neq"), (mujoco.mjtObj.mjOBJ_TENDON, "ntendon"),
-        (mujoco.mjtObj.mjOBJ_ACTUATOR, "nu"), (mujoco.mjtObj.mjOBJ_SENSOR, "nsensor")]
+_O = mujoco.mjtObj
+_OBJ = [(_O.mjOBJ_BODY, "nbody"), (_O.mjOBJ_JOINT, "njnt"), (_O.mjOBJ_GEOM, "ngeom"), (_O.mjOBJ_SITE, "nsite"),
+        (_O.mjOBJ_CAMERA, "ncam"), (_O.mjOBJ_LIGHT, "nlight"), (_O.mjOBJ_MESH, "nmesh"), (_O.mjOBJ_TEXTURE, "ntex"),
+        (_O.mjOBJ_MATERIAL, "nmat"), (_O.mjOBJ_EQUALITY, "neq"), (_O.mjOBJ_TENDON, "ntendon"),
+        (_O.mjOBJ_ACTUATOR, "nu"), (_O.mjOBJ_SENSOR, "nsensor")]
 
 
 @pytest.mark.parametrize("domain,task", TASKS)
@@ -145,7 +145,14 @@ def test_deterministic_for_a_seed(domain, task):
             np.testing.assert_array_equal(x.observation[k], y.observation[k])
 
 
-@pytest.mark.parametrize("domain,task", [(d, t) for d, t in TASKS if t in getattr(suite.domain(d), "RANDOMIZED_TASKS", ())])
+RANDOMIZED = [(d, t) for d, t in TASKS if t in getattr(suite.domain(d), "RANDOMIZED_TASKS", ())]
+
+
+def test_some_task_is_randomized():
+    assert ("pogo", "balance") in RANDOMIZED           # so the next test is not vacuous
+
+
+@pytest.mark.parametrize("domain,task", RANDOMIZED)
 def test_randomized_tasks_use_their_random(domain, task):
     """A task documented as randomized starts differently for different seeds, identically for one."""
     o = [suite.load(domain, task, random=s).reset().observation for s in (1, 2, 1)]

@@ -122,7 +122,8 @@ def test_flexible_shaped_full_move_metrics():
     ref = flexible.run_physical(0.0, controller="shaped", duration=sflex.TIME_LIMIT)
     assert abs(run.t[-1] - sflex.TIME_LIMIT) < 1e-9
     end = ref.meta["move_end"]
-    assert flexible.motion_metrics(run.t, run.phi, 1.0, after=end) == flexible.motion_metrics(ref.t, ref.phi, 1.0, after=end)
+    mm = flexible.motion_metrics
+    assert mm(run.t, run.phi, 1.0, after=end) == mm(ref.t, ref.phi, 1.0, after=end)
 
 
 PICK_PREFIX_S = 0.3       # 300 RK4 steps of the 5 s cycle (the controllers' model costs ~3 ms per call)
@@ -163,7 +164,8 @@ def test_agv_speed_loop_reproduces_run_loop(sampled, duration):
     for k in ("motor_speed", "reference", "current", "voltage", "body"):
         assert np.array_equal(tr[k], ref[k]), k
     if sampled:
-        assert agv.ref.step_metrics(tr.t, tr["motor_speed"][:, 0]) == agv.ref.step_metrics(ref.t, ref["motor_speed"][:, 0])
+        sm = agv.ref.step_metrics
+        assert sm(tr.t, tr["motor_speed"][:, 0]) == sm(ref.t, ref["motor_speed"][:, 0])
 
 
 def test_rectangular_control_timestep_choice():

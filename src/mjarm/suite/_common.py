@@ -30,7 +30,7 @@ class Physics(engine.Physics):
     attached with :meth:`from_mj_model` and carried over by :meth:`copy`.
     """
 
-    _attached: dict = {}
+    _attached: dict | None = None      # set per instance by _attach
 
     @classmethod
     def from_mj_model(cls, model: mujoco.MjModel, **attached) -> "Physics":

@@ -172,7 +172,7 @@ class Move(_common.Task):
         return _common.tolerance_reward(self._coords[4] - self.target, band=BAND_FRACTION * move, margin=move)
 
     def get_termination(self, physics: Physics):
-        th, _, V, _, phi = self._coords
+        th, _, V, _, _ = self._coords
         if not (math.isfinite(th) and math.isfinite(V) and abs(th) < 20 and abs(V) < 2 * flx.TABLE1.si("L")):
             return 0.0
         return None

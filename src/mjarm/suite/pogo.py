@@ -38,7 +38,6 @@ from __future__ import annotations
 import collections
 import math
 
-import mujoco
 import numpy as np
 from dm_control.utils import containers
 
