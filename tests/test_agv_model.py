@@ -222,3 +222,22 @@ def test_cli_run_returns_the_contract():
 def test_cli_bad_values_raise_parameter_error(bad):
     with pytest.raises(ParameterError):
         agv.run(_ns(**bad))
+
+
+def test_home_keyframe_rests_on_the_floor():
+    # after 0.3 s of settling the axle is at the wheel radius minus the contact penetration (< 1 mm)
+    model, data = agv.build_model(PS)
+    assert data.qpos[2] == pytest.approx(0.1, abs=1e-3)
+    assert np.abs(data.qvel).max() == 0.0                          # build_model zeroes the velocities
+
+
+@pytest.mark.parametrize("trolley", [False, True])
+def test_variants_random_voltages_no_warnings(trolley):
+    model, data = agv.build_model(PS, trolley=trolley, friction=True)
+    rng = np.random.default_rng(11)
+    for k in range(4000):
+        if k % 200 == 0:
+            data.ctrl[:] = rng.uniform(-2.0, 2.0, 2)
+        mujoco.mj_step(model, data)
+    assert all(w.number == 0 for w in data.warning)
+    assert np.all(np.isfinite(data.qpos))

@@ -473,9 +473,13 @@ def exp_design(ctx: ExperimentContext) -> ExperimentResult:
          atol=0.05, note="printed to one digit; b1 from Jc gives 0.29595 (E004-01)", errata="E004-01")
     _cmp(res, "Jc", "eq 7.14 text", "coupling inertia JcLR = JcRL", "kg m^2", -6.45e-3, d["Jc"], atol=5e-6,
          note="b1 solved from this value: 0.25 m exactly")
-    _cmp(res, "b1", "eqs 7.13-7.14", "half-track b1 from Jb (vs the value from Jc)", "m", d["b1"], d["b1_from_Jb"],
-         atol=0.25 * (0.05 / 0.3) / 2 * 1.05,
-         note="b1 from Jb = 0.3 +- 0.05 spans [0.2348, 0.2617] m: contains 0.25 (E004-01)", errata="E004-01")
+    Jc_from_Jb = ref.Jb_Jc(ps.si("M"), ps.si("J"), ps.si("R"), d["b1_from_Jb"])[1]
+    _cmp(res, "Jc_from_Jb", "eqs 7.13-7.14", "JcLR with b1 solved from the printed Jb = 0.3 (b1 = 0.2467 m)",
+         "kg m^2", -6.45e-3, Jc_from_Jb, atol=5e-6, errata="E004-01",
+         note="inconsistent with the printed Jc: Jb is the rounded value; b1 = 0.25 m (from Jc) gives both")
+    res.metrics["b1"] = {"from_Jc": d["b1"], "from_Jb": d["b1_from_Jb"],
+                         "from_Jb_rounding_interval": [ref.half_track_from_Jb(0.35, ps.si("M"), ps.si("J"), ps.si("R")),
+                                                       ref.half_track_from_Jb(0.25, ps.si("M"), ps.si("J"), ps.si("R"))]}
     _cmp(res, "Jb0", "eq 7.15 text", "motor-side main inertia Jb/n^2", "kg m^2", 4.8e-4, d["Jb0"], atol=5e-6,
          errata="E004-01", note="0.3/625 = 4.8e-4 exactly; the exact Jb gives 4.735e-4")
     _cmp(res, "Jt", "eq 7.16 text", "total motor-side inertia Jt", "kg m^2", 8.077e-4, d["Jt_rounded"], atol=5e-8,
