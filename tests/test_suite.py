@@ -285,6 +285,23 @@ def test_flexible_copy_carries_the_pressure():
     assert c.load_pressure()[0] != env.physics.load_pressure()[0]
 
 
+def test_flexible_state_includes_the_pressure():
+    """get_state / set_state round trip: replaying from a saved state gives the same future only because the
+    pressure is in it (without it the hub torque would restart from the later pressure)."""
+    env = suite.load("flexible", "move")
+    env.reset()
+    for _ in range(5):
+        env.step(np.array([10.0]))
+    saved = env.physics.get_state()
+    assert saved[-1] == env.physics.load_pressure()[0]
+    first = [env.step(np.array([-15.0])).observation for _ in range(5)]
+    env.physics.set_state(saved)
+    again = [env.step(np.array([-15.0])).observation for _ in range(5)]
+    for a, b in zip(first, again):
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k])
+
+
 def test_runaway_terminates_with_discount_zero():
     """The documented early termination: an axis 3 in from its command ends the episode, discount 0."""
     env = suite.load("rectangular", "unit_step", task_kwargs={"targets_in": [1.0, 1.0, -3.5]})

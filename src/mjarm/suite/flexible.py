@@ -6,7 +6,8 @@ payload, implicitfast at 0.2 ms = :data:`mjarm.systems.flexible.TIMESTEP`), the 
 :class:`mjarm.systems.flexible_hydraulics.HydraulicServoDrive` (servovalve + rotary motor, eqs
 2.9-2.11).  MuJoCo has no hydraulic actuator, so the load pressure P_L is the drive's own state: the
 Physics advances it before every physics step (``Physics.step``) at the held valve current, and
-``initialize_episode`` resets it.  (It is not part of ``physics.get_state()``.)
+``initialize_episode`` resets it; ``physics.get_state()`` appends it to MuJoCo's state and
+``physics.copy()`` carries it.
 
 Action
     The servovalve current [mA], shape (1,), bounded by the valve saturation ±15 mA (seed 002
@@ -84,6 +85,20 @@ class Physics(_common.Physics):
         new.held_current = self.held_current.copy()
         new._attached = dict(new._attached, drive=new.drive, held_current=new.held_current)
         return new
+
+    def get_state(self, sig=None) -> np.ndarray:
+        """dm_control's physics state with the load pressure P_L [Pa] appended (``sig=None``); with a
+        ``sig``, MuJoCo's ``mj_getState`` only."""
+        s = super().get_state(sig)
+        return s if sig is not None else np.append(s, self.drive.PL)
+
+    def set_state(self, physics_state, sig=None) -> None:
+        """Inverse of :meth:`get_state` (the last entry is P_L when ``sig`` is None)."""
+        if sig is not None:
+            return super().set_state(physics_state, sig)
+        physics_state = np.asarray(physics_state, float)
+        super().set_state(physics_state[:-1])
+        self.drive.PL = float(physics_state[-1])
 
     # -- the hydraulic actuator inside the step -----------------------------------------------
     def step(self, nstep: int = 1) -> None:
