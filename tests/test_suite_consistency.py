@@ -31,6 +31,13 @@ MOVE_SIGNALS = ("t", "cr", "crdot", "r", "v", "current")
 CONTROLLER_SIGNALS = ("c", "cdot", "xdot", "km")      # the controller's own state; row 0 is before its first call
 
 
+def mjarm_run_metrics(system: str) -> dict:
+    """``mjarm run <system> --json`` with default options, through the CLI's own parser and handler."""
+    from mjarm import cli
+    args = cli.build_parser().parse_args(["run", system, "--json"])
+    return args._handler(args)["metrics"]
+
+
 def assert_moves_identical(env_move, run_move):
     assert env_move.t.shape == run_move.t.shape
     for k in MOVE_SIGNALS:
@@ -57,6 +64,7 @@ def test_rectangular_thesis_policy_reproduces_run(task, kw, limit):
     # and the move is the thesis' one (Fig. 6.2: "42 msec", y before z before x), not just equal
     if task == "unit_step":
         m = rectangular.metrics(mv)
+        assert m == mjarm_run_metrics("rectangular")            # the user's path: `mjarm run rectangular`
         assert m["axis_order"] == ["y", "z", "x"]
         assert abs(m["move_time_s"] - 0.042) <= 1e-3
 
@@ -70,6 +78,8 @@ def test_revolute_thesis_policy_reproduces_run(task, load):
     assert mv.t[-1] == pytest.approx(srev.TIME_LIMIT, abs=1e-12)
     assert_moves_identical(mv, ref)
     assert revolute.metrics(mv) == revolute.metrics(ref)
+    if task == "unit_step":
+        assert revolute.metrics(mv) == mjarm_run_metrics("revolute")
 
 
 def test_pogo_balance_law_reproduces_run_recovery():
@@ -178,3 +188,4 @@ def test_rectangular_control_timestep_choice():
     m = rectangular.metrics(srect.run_episode(env, srect.thesis_policy(env), record_every=1))
     assert min(m["steady_state_error"]) > rectangular.MOVE_BAND_IN
     assert math.isnan(m["move_time_s"])
+
