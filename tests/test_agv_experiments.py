@@ -108,3 +108,5 @@ def test_trolley_experiment(tmp_path):
     assert r["trolley/centralized"][k] < 0.05 * r["trolley/controller 2"][k]
     assert r["trolley/centralized"][k] < r["trolley/centralized, load not modelled"][k]
     assert np.isfinite(res.metrics["degradation_factor_after_start"])
+    # at 40 kg the wheels roll without slip (soft-contact creep < 1e-3)
+    assert r["trolley/controller 2"]["max_slip_w"] < 1e-3

@@ -987,6 +987,10 @@ def _lap_errors(ps, lap, tr) -> dict:
     v, w, _, _ = lap(tr.t)
     b = tr["body"]
     x, y, th = ref.integrate_pose(tr.t, v, w)
+    # rolling without slip? (v, w) from the wheel speeds vs the chassis (differential-drive kinematics)
+    ms = tr["motor_speed"] / ps.si("n")
+    vk, wk = ref.body_velocity(ms[:, 0], ms[:, 1], R=ps.si("R"), b1=derived(ps)["b1"])
+    slip = {"max_slip_v": float(np.abs(vk - b[:, 3]).max()), "max_slip_w": float(np.abs(wk - b[:, 4]).max())}
     # after the start: from the first straight's second half on (the start's ramp error has decayed)
     late = tr.t >= lap.v / lap.acc + 0.5 * lap.straight / lap.v
     return {"max_abs_speed_error": float(np.abs(e).max()), "rms_speed_error": float(np.sqrt(np.mean(e**2))),
@@ -995,7 +999,7 @@ def _lap_errors(ps, lap, tr) -> dict:
             "max_abs_w_error_after_start": float(np.abs(b[late, 4] - w[late]).max()),
             "max_abs_v_error": float(np.abs(b[:, 3] - v).max()), "max_abs_w_error": float(np.abs(b[:, 4] - w).max()),
             "final_position_error": float(math.hypot(b[-1, 0] - x[-1], b[-1, 1] - y[-1])),
-            "max_position_error": float(np.hypot(b[:, 0] - x, b[:, 1] - y).max())}
+            "max_position_error": float(np.hypot(b[:, 0] - x, b[:, 1] - y).max()), **slip}
 
 
 @experiment(SYSTEM, "lap", title="A lap at 0.3 m/s on two straights: kinematics, torque split, transmission efficiency",
@@ -1098,7 +1102,7 @@ def _replay_qpos(model, tr) -> np.ndarray:
 
 @experiment(SYSTEM, "trolley", title="Off-centre mass (towed trolley): decentralized loop degrades, centralized fixes it",
             reproduces="§7.1-7.2 (eqs 7.7-7.10, the named but unanalysed case xm, ym != 0)", source=SRC,
-            quick=False, cost_s=25.0)
+            quick=False, cost_s=30.0)
 def exp_trolley(ctx: ExperimentContext) -> ExperimentResult:
     t0 = time.perf_counter()
     ps = PUBLISHED
@@ -1123,7 +1127,15 @@ def exp_trolley(ctx: ExperimentContext) -> ExperimentResult:
         _, _, tr = _lap_run(ps, c, trolley=trolley, lap=lap, timestep=h)
         runs[label] = _lap_errors(ps, lap, tr)
         traces[label] = tr
+    # how the decentralized loop's error grows with the load (controller 2 only)
+    sweep = {}
+    if not ctx.quick:
+        for mt in (150.0, 400.0):
+            q = ps.replace(m_trolley=mt)
+            _, _, tr = _lap_run(q, "2", trolley=True, lap=lap, timestep=h)
+            sweep[mt] = {**_lap_errors(q, lap, tr), **{f"whole_{k}": v for k, v in trolley_inertia(q).items()}}
     res.metrics["runs"] = runs
+    res.metrics["controller2_load_sweep"] = sweep
     res.metrics["trolley_inertia"] = ti
     a, t_, c = runs["alone/controller 2"], runs["trolley/controller 2"], runs["trolley/centralized"]
     k = "rms_speed_error_after_start"
