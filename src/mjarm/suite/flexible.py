@@ -9,6 +9,10 @@ Physics advances it before every physics step (``Physics.step``) at the held val
 ``initialize_episode`` resets it; ``physics.get_state()`` appends it to MuJoCo's state and
 ``physics.copy()`` carries it.
 
+``params``: the program's constants (:data:`mjarm.systems.flexible.PROGRAM`, "as-run") set the
+hydraulics (:func:`mjarm.systems.flexible.hydraulic_params`); the beam comes from the model folder and
+Table 1, as in ``run_physical``.
+
 Action
     The servovalve current [mA], shape (1,), bounded by the valve saturation ±15 mA (seed 002
     ch. IV.F); values outside are clipped, as the valve saturates.
