@@ -67,16 +67,22 @@ class Signal:
     unit: str = ""
 
 
-def _check_state(system: str, model, data, warn0) -> None:
+def _check_state(system: str, model, data, warn0, t_now: float, t_prev: float) -> None:
+    """Raise if the state is non-finite or MuJoCo flagged (and auto-reset) a bad state.
+
+    ``t_now`` is the simulated time by step count (MuJoCo's auto-reset sets ``data.time`` back to
+    0, so it cannot be trusted after a warning); ``t_prev`` the previous check's time.
+    """
     for name in ("qpos", "qvel", "act", "ctrl"):
         arr = getattr(data, name)
         if arr.size and not np.all(np.isfinite(arr)):
             bad = int(np.flatnonzero(~np.isfinite(arr))[0])
-            raise NonFiniteStateError(system, float(data.time), f"data.{name}[{bad}]")
+            raise NonFiniteStateError(system, t_now, f"data.{name}[{bad}] (last finite check at t = {t_prev:.6g} s)")
     for w, n0 in zip(_WARN, warn0):
         if data.warning[w].number > n0:
-            raise NonFiniteStateError(system, float(data.time),
-                                      f"MuJoCo warning {mujoco.mjtWarning(w).name} (index {data.warning[w].lastinfo})")
+            raise NonFiniteStateError(system, t_now,
+                                      f"MuJoCo warning {mujoco.mjtWarning(w).name} (index {data.warning[w].lastinfo}), "
+                                      f"raised between t = {t_prev:.6g} s and t = {t_now:.6g} s; MuJoCo reset the state")
 
 
 def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller | None, *,
@@ -104,13 +110,17 @@ def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller 
         controller.reset(model, data)
     items = [(k, s.fn, rec[k]) for k, s in signals.items()]
     irec = 0
+    t0 = float(data.time)
+    t_prev = t0
     for k in range(nsteps + 1):
         if k % record_every == 0:
+            t_now = t0 + k * h
+            _check_state(system, model, data, warn0, t_now, t_prev)
+            t_prev = t_now
             t[irec] = data.time
             for _, fn, arr in items:
                 arr[irec] = fn(model, data)
             irec += 1
-            _check_state(system, model, data, warn0)
         if k == nsteps:
             break
         if controller is not None:
@@ -118,7 +128,7 @@ def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller 
         step(model, data)
         if events is not None:
             events(model, data)
-    _check_state(system, model, data, warn0)
+    _check_state(system, model, data, warn0, t0 + nsteps * h, t_prev)
     return Trace(t=t[:irec], signals={k: v[:irec] for k, v in rec.items()},
                  units={k: s.unit for k, s in signals.items()}, meta=dict(meta or {}))
 
