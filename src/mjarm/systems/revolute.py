@@ -462,7 +462,7 @@ def _curve_reach(a: float, ak1: float, e0: float) -> tuple[float, float, float]:
 
 def choose_delay3(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False, targets=None,
                   q0=(0.0, 0.0, 0.0), margin: float = 1.25, refine: bool = True,
-                  candidates: int = 4) -> dict:
+                  candidates: int = 3) -> dict:
     """The JOINT3 step delay that removes JOINT2's reverse motion without lengthening the move.
 
     From the initial orientation q0 and the commanded steps (signs s2, s3), with the stall torque
@@ -860,9 +860,10 @@ def exp_delay3(ctx: ExperimentContext) -> ExperimentResult:
     for name, p, kw in cases:
         ch = choose_delay3(p, **kw)
         res.metrics[f"{name}.choice"] = ch
-        m_none = metrics(run(p, duration=1.0, **kw))
+        dur = 1.0 if kw.get("load") else 0.8
+        m_none = metrics(run(p, duration=dur, **kw))
         _, m_alg = _case(ctx, res, f"delay3_{name}_alg", f"{name}, JOINT3 delayed {ch['delay3_s'] * 1e3:.0f} ms (algorithm)",
-                         "Figs 9.49-9.50", p=p, delay3=ch["delay3_s"], duration=1.0, reference=False, **kw)
+                         "Figs 9.49-9.50", p=p, delay3=ch["delay3_s"], duration=dur, reference=False, **kw)
         if name.startswith("0.195"):
             _, m150 = _case(ctx, res, f"delay3_{name}_150ms", f"{name}, JOINT3 delayed 150 ms (thesis)", "Figs 9.49-9.50",
                             p=p, delay3=0.150, duration=1.0, reference=False, **kw)
