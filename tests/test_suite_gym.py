@@ -13,6 +13,11 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from mjarm import suite  # noqa: E402
 from mjarm.suite.gym import GymEnv, make, register_all  # noqa: E402
 
+# Gymnasium's checker recommends [-1, 1] action boxes and finite observation bounds; the suite's spaces are
+# physical (volts, mA, N·m) and unbounded where the quantity is, deliberately (docs/suite.md, Gymnasium).
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:.*(symmetric and normalized|space minimum value is -infinity|space maximum value is infinity).*")
+
 
 @pytest.mark.parametrize("domain,task", list(suite.ALL_TASKS))
 def test_gymnasium_check_env(domain, task):
