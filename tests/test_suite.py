@@ -92,6 +92,17 @@ def test_all_tasks_lists_every_landed_domain():
     assert len(set(TASKS)) == len(TASKS)
 
 
+def test_every_registered_system_has_a_domain():
+    """A system that lands in mjarm.systems (registry) without a suite domain fails here, so CI's conformance
+    and consistency coverage cannot silently miss it."""
+    from mjarm import registry
+    registry.load_all()
+    assert set(registry.SYSTEMS) <= set(suite.DOMAINS)
+    for d in suite.DOMAINS:
+        mod = suite.domain(d)
+        assert callable(mod.thesis_policy) and callable(mod.run_episode) and mod.Physics.__doc__
+
+
 # ----------------------------------------------------------------------------------------------
 # Invariants
 # ----------------------------------------------------------------------------------------------
