@@ -67,7 +67,7 @@ def test_failures_recorded_and_sweep_goes_on(tmp_path):
     t = res.table
     assert t["status"].tolist() == ["failed", "ok", "failed", "failed"]
     assert t.loc[0, "error"] == "invalid parameter R=-1.0: allowed a finite number in (0.0, inf]"
-    assert "state became non-finite at t = 5e-05 s in MuJoCo warning mjWARN_BADCTRL" in t.loc[3, "error"]
+    assert "state became non-finite" in t.loc[3, "error"] and "mjWARN_BADCTRL" in t.loc[3, "error"]
     assert np.isfinite(t.loc[1, ["move_time_s", "overshoot_x_in"]].to_numpy(float)).all()
     assert np.isnan(t.loc[3, ["move_time_s", "overshoot_x_in"]].to_numpy(float)).all()
     assert res.summary["failed"] == 3 and res.complete
@@ -180,3 +180,23 @@ def test_cli_runs_a_grid(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["runs"] == 2 and out["ok"] == 2 and out["status"] == "complete"
     assert (tmp_path / "plots" / "map_move_time_s.png").exists()
+
+
+def test_a_crashing_chunk_is_retried_on_rerun(tmp_path, monkeypatch):
+    """A chunk whose task raises (a lost worker, a bug) is not written; the others are; rerun retries it."""
+    kw = dict(metrics=["overshoot_x_in"], options={"duration": 0.01}, chunk_size=2, progress=False, plots=False)
+    real = S.RectangularAdapter.run_chunk
+
+    def flaky(self, spec):
+        if spec.index == 1:
+            raise RuntimeError("worker lost")
+        return real(self, spec)
+
+    monkeypatch.setattr(S.RectangularAdapter, "run_chunk", flaky)
+    first = S.run_sweep("rectangular", _mc(6), out_dir=tmp_path, **kw)
+    assert not first.complete and first.computed == [0, 2] and first.summary["chunks_crashed"] == 1
+    assert "worker lost" in first.summary["crash"]
+    monkeypatch.setattr(S.RectangularAdapter, "run_chunk", real)
+    second = S.run_sweep("rectangular", _mc(6), out_dir=tmp_path, **kw)
+    assert second.complete and second.computed == [1] and second.skipped == [0, 2]
+    assert second.table["run_id"].tolist() == list(range(6))

@@ -89,39 +89,66 @@ class BatchDCMotorDrive(DCMotorDrive):
         self.inv_scale = 1.0 / self.scale
 
 
-def check_state(data: BatchData, warn0: np.ndarray, rows: np.ndarray, system: str) -> dict[int, str]:
-    """Failures among simulations ``rows``, as :func:`mjarm.sim.simulate` would report them.
+class _Warning:
+    __slots__ = ("number", "lastinfo")
 
-    The order of the checks is simulate's: ``qpos``, ``qvel``, ``act``, ``ctrl`` non-finite, then
-    MuJoCo's BADQACC, BADQPOS, BADQVEL, BADCTRL counters above ``warn0`` (shape (nsim, 4)).
+    def __init__(self, number, lastinfo):
+        self.number, self.lastinfo = int(number), int(lastinfo)
+
+
+class _OneSim:
+    """Simulation ``i`` of a batch as the few MjData attributes :func:`mjarm.sim._check_state` reads."""
+
+    def __init__(self, data: "BatchData", i: int):
+        self.qpos, self.qvel, self.act, self.ctrl = (getattr(data, n)[i] for n in ("qpos", "qvel", "act", "ctrl"))
+        self.time = float(data._time[i])
+        self.warning = _WarningTable(data.batch.warning[i])
+
+
+class _WarningTable:
+    def __init__(self, w):
+        self._w = w
+
+    def __getitem__(self, k):
+        k = int(k)
+        return _Warning(self._w[k, 1], self._w[k, 0])
+
+
+def check_state(data: BatchData, warn0: np.ndarray, rows: np.ndarray, system: str, t_now: float,
+                t_prev: float) -> dict[int, str]:
+    """Failures among simulations ``rows``, with the message :func:`mjarm.sim.simulate` gives.
+
+    The whole batch is screened with array tests (non-finite ``qpos``, ``qvel``, ``act``, ``ctrl``;
+    MuJoCo's BADQACC, BADQPOS, BADQVEL, BADCTRL counters above ``warn0``, shape (nsim, 4)); each
+    flagged simulation is then judged by :func:`mjarm.sim._check_state` itself, so the messages are
+    simulate's, word for word (``t_now``: the time by step count; ``t_prev``: the previous check's).
 
     Returns:
         ``{sim: message of the NonFiniteStateError}`` (empty when all are healthy).
     """
+    from . import sim
     out: dict[int, str] = {}
     if rows.size == 0:
         return out
+    # whole-array tests (no fancy-index copies), then restricted to the rows asked about
     bad_rows = np.zeros(data.nsim, bool)
     for name in ("qpos", "qvel", "act", "ctrl"):
         arr = getattr(data, name)
         if arr.shape[-1]:
-            bad_rows[rows] |= ~np.isfinite(arr[rows]).all(axis=1)
+            bad_rows |= ~np.isfinite(arr).all(axis=1)
     warn = data.batch.warning[:, _WARN_IDX, 1]
-    bad_rows[rows] |= (warn[rows] > warn0[rows]).any(axis=1)
+    bad_rows |= (warn > warn0).any(axis=1)
+    if not bad_rows.any():
+        return out
+    sel = np.zeros(data.nsim, bool)
+    sel[rows] = True
+    bad_rows &= sel
     for i in np.flatnonzero(bad_rows):
-        t = float(data._time[i])
-        msg = None
-        for name in ("qpos", "qvel", "act", "ctrl"):
-            arr = getattr(data, name)[i]
-            if arr.size and not np.all(np.isfinite(arr)):
-                msg = str(NonFiniteStateError(system, t, f"data.{name}[{int(np.flatnonzero(~np.isfinite(arr))[0])}]"))
-                break
-        if msg is None:
-            for k, w in enumerate(_WARN):
-                if warn[i, k] > warn0[i, k]:
-                    info = int(data.batch.warning[i, int(w), 0])
-                    msg = str(NonFiniteStateError(system, t, f"MuJoCo warning {mujoco.mjtWarning(w).name} (index {info})"))
-                    break
+        try:
+            sim._check_state(system, None, _OneSim(data, int(i)), [int(x) for x in warn0[i]], t_now, t_prev)
+            msg = f"{system}: flagged at t = {t_now:.6g} s but passed simulate's checks"  # pragma: no cover
+        except NonFiniteStateError as exc:
+            msg = str(exc)
         out[int(i)] = msg
     return out
 
@@ -293,6 +320,7 @@ class RectangularBatch:
         direction = np.where(step_in >= 0, 1.0, -1.0)
         band_settle = R.SETTLE_FRACTION * np.maximum(np.abs(step_in), 1e-12)
         t0 = float(bd._time[rows[0]])
+        t_start = t_prev = t0
         exit_move = np.full((n, 3), t0)
         exit_settle = np.full((n, 3), t0)
         out_move = np.zeros((n, 3), bool)
@@ -316,6 +344,7 @@ class RectangularBatch:
             for k in range(nsteps + 1):
                 if k % record_every == 0:
                     t = bd.time
+                    t_now = t_start + k * h          # simulate()'s time by step count
                     cr = self.enc.angle(bd)
                     cr *= r_in
                     np.subtract(r_final, cr, out=err)
@@ -331,7 +360,8 @@ class RectangularBatch:
                     if t >= t_tail:             # metrics(): tail = t >= t[-1] − 10 ms
                         np.maximum(sse, aerr, out=sse)
                     live = np.flatnonzero(active)
-                    bad = check_state(bd, warn0, live, self.SYSTEM)
+                    bad = check_state(bd, warn0, live, self.SYSTEM, t_now, t_prev)
+                    t_prev = t_now
                     if bad:
                         res.failed.update(bad)
                         deactivate(list(bad))
@@ -353,6 +383,11 @@ class RectangularBatch:
                     res.failed.update(bad)
                     deactivate(list(bad))
                 steps[active] += 1
+            if nsteps % record_every and active.any():       # simulate()'s check after the loop
+                bad = check_state(bd, warn0, np.flatnonzero(active), self.SYSTEM, t_start + nsteps * h, t_prev)
+                if bad:
+                    res.failed.update(bad)
+                    deactivate(list(bad))
         self.sim_steps += steps
         done = np.zeros(n, bool)
         done[rows] = True

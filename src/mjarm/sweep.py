@@ -195,6 +195,7 @@ class RectangularAdapter:
     UNITS = {"move_time_s": "s", "critical_load": "oz·s²/in", **{f"settle_time_{a}_s": "s" for a in "xyz"},
              **{f"overshoot_{a}_in": "in" for a in "xyz"}, **{f"steady_state_error_{a}_in": "in" for a in "xyz"}}
     OPTIONS = {"duration": 0.08, "cl_duration": 0.12, "cl_lo": 0.0, "cl_hi": 2.0, "cl_tol": 0.005}
+    FACTOR_UNITS = {"load": "oz·s²/in"}
 
     def __init__(self):
         from .systems import rectangular as R
@@ -312,7 +313,67 @@ class RectangularAdapter:
                 row.update(status="failed", error=str(exc), **{m: math.nan for m in spec.metrics})
 
 
-ADAPTERS: dict[str, Callable[[], object]] = {"rectangular": RectangularAdapter}
+class RevoluteAdapter:
+    """The revolute arm (seed 000, ch. VII-X): the plain per-run loop of :mod:`mjarm.systems.revolute`
+    (its model has no batch adapter yet), for the JOINT3-delay map: factors ``delay3`` [s] and
+    ``load`` [oz·s²/in] besides its parameters; metrics from ``revolute.metrics``."""
+
+    name = "revolute"
+    METRICS = ("move_time_s", "joint2_min_position_rad", "joint2_reverse_s", "joint2_min_velocity_rad_s",
+               "max_overshoot_rad")
+    DEFAULT_METRICS = ("move_time_s", "joint2_min_position_rad", "joint2_reverse_s")
+    UNITS = {"move_time_s": "s", "joint2_min_position_rad": "rad", "joint2_reverse_s": "s",
+             "joint2_min_velocity_rad_s": "rad/s", "max_overshoot_rad": "rad"}
+    OPTIONS = {"duration": 1.0}
+    FACTOR_UNITS = {"load": "oz·s²/in", "delay3": "s"}
+    _KEYS = {"move_time_s": "move_time_s", "joint2_min_position_rad": "joint2_min_position",
+             "joint2_reverse_s": "joint2_reverse_s", "joint2_min_velocity_rad_s": "joint2_min_velocity"}
+
+    def __init__(self):
+        from .systems import revolute as V
+        self.V = V
+
+    def base(self, params: str, sets: dict) -> ParamSet:
+        p = self.V.param_set(params)
+        return p.replace(label=p.name + "+set", **sets) if sets else p
+
+    def factor_names(self) -> tuple[str, ...]:
+        return tuple(self.V.PUBLISHED) + ("load", "delay3")
+
+    def nominal(self, p: ParamSet, name: str) -> float:
+        return 0.0 if name in ("load", "delay3") else p.v(name)
+
+    def validate(self, factors, metrics) -> None:
+        pass
+
+    def method_for(self, factors) -> str:
+        return "serial"
+
+    def run_chunk(self, spec: ChunkSpec) -> list[dict]:
+        V = self.V
+        base = self.base(spec.params, dict(spec.sets))
+        opts = {**self.OPTIONS, **dict(spec.options)}
+        rows = []
+        for rid, vals in zip(spec.run_ids, spec.values):
+            row = {"run_id": rid, **{m: math.nan for m in spec.metrics}, "status": "ok", "error": "", "steps": 0}
+            kv = dict(zip(spec.factors, vals))
+            load, delay3 = kv.pop("load", 0.0), kv.pop("delay3", 0.0)
+            try:
+                check_finite_number("load", load, lo=0.0, hi=100.0)
+                p = base.replace(**kv) if kv else base
+                ms = V.metrics(V.run(p, load=load, gravity=spec.gravity, delay3=delay3, duration=opts["duration"]))
+                vals_ = {k: ms[v] for k, v in self._KEYS.items()}
+                vals_["max_overshoot_rad"] = max(ms["overshoot"])
+                for m in spec.metrics:
+                    row[m] = float(vals_[m])
+                row["steps"] = int(round(opts["duration"] / V.MUJOCO_TIMESTEP))
+            except MjarmError as exc:
+                row.update(status="failed", error=str(exc), **{m: math.nan for m in spec.metrics})
+            rows.append(row)
+        return rows
+
+
+ADAPTERS: dict[str, Callable[[], object]] = {"rectangular": RectangularAdapter, "revolute": RevoluteAdapter}
 
 
 def available_systems() -> list[str]:
@@ -448,7 +509,7 @@ def code_version(system: str) -> str:
     for f in files:
         p = here / f
         h.update(p.read_bytes() if p.exists() else b"-")
-    model_dir = {"rectangular": "rectangular_arm"}.get(system)
+    model_dir = {"rectangular": "rectangular_arm", "revolute": "revolute_arm", "pogo": "pogo"}.get(system)
     if model_dir:
         from .models import models_dir
         for p in sorted((models_dir() / model_dir).glob("*.xml")):
@@ -480,9 +541,15 @@ class _Engine:
                 self.client = Client(self.cluster)
 
     def run(self, specs):
+        """Yield each chunk's result dict, or ``{"index", "crash"}`` when its task raised (a chunk that
+        crashed as a whole, e.g. a killed worker process, is retried by the next call)."""
+        import traceback
         if self.kind == "batch":
             for s in specs:
-                yield run_chunk(s)
+                try:
+                    yield run_chunk(s)
+                except Exception:  # noqa: BLE001
+                    yield {"index": s.index, "crash": traceback.format_exc(limit=3)}
         elif self.kind == "processes":
             from concurrent.futures import FIRST_COMPLETED, wait
             pending = {}
@@ -494,21 +561,33 @@ class _Engine:
             while pending:
                 done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
                 for f in done:
-                    pending.pop(f)
+                    s = pending.pop(f)
+                    try:
+                        out = f.result()
+                    except Exception as exc:  # noqa: BLE001
+                        out = {"index": s.index, "crash": f"{type(exc).__name__}: {exc}"}
                     nxt = next(it, None)
                     if nxt is not None:
-                        pending[self.pool.submit(run_chunk, nxt)] = nxt
-                    yield f.result()
+                        try:
+                            pending[self.pool.submit(run_chunk, nxt)] = nxt
+                        except Exception as exc:  # noqa: BLE001 -- a broken pool: the rest crash too
+                            yield {"index": nxt.index, "crash": f"{type(exc).__name__}: {exc}"}
+                            for rest in it:
+                                yield {"index": rest.index, "crash": f"{type(exc).__name__}: {exc}"}
+                    yield out
         else:
             from distributed import as_completed
-            futs = [self.client.submit(run_chunk, s, pure=False, key=f"mjarm-sweep-{s.index}-{id(self)}")
-                    for s in specs]
-            for f in as_completed(futs):
-                yield f.result()
+            futs = {self.client.submit(run_chunk, s, pure=False, key=f"mjarm-sweep-{s.index}-{id(self)}"): s
+                    for s in specs}
+            for f in as_completed(list(futs)):
+                try:
+                    yield f.result()
+                except Exception as exc:  # noqa: BLE001
+                    yield {"index": futs[f].index, "crash": f"{type(exc).__name__}: {exc}"}
 
-    def close(self) -> None:
+    def close(self, *, wait: bool = True) -> None:
         if self.pool is not None:
-            self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool.shutdown(wait=wait, cancel_futures=True)
         if self.client is not None:
             self.client.close()
         if self.cluster is not None:
@@ -602,7 +681,8 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
     ext = "parquet" if fmt == "parquet" else "csv"
     cpath = lambda i: chunks_dir / f"chunk-{i:05d}.{ext}"  # noqa: E731
     meta = {"fingerprint": fp, **defn, "runs": nrun, "chunks": nchunk, "units": {m: ad.UNITS.get(m, "") for m in metrics},
-            "factor_units": {n: ("oz·s²/in" if n == "load" else base[n].unit) for n in names},
+            "factor_units": {n: (getattr(ad, "FACTOR_UNITS", {}).get(n) or (base[n].unit if n in base else ""))
+                             for n in names},
             "base_values": {n: ad.nominal(base, n) for n in names}, "status": "running",
             "mjarm_sweep_python": sys.version.split()[0]}
     done, skipped = {}, []
@@ -636,6 +716,7 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
                disable=not progress, dynamic_ncols=True, smoothing=0.1)
     computed, chunk_wall, nfail = [], 0.0, sum(int((d["status"] != "ok").sum()) for d in done.values())
     steps_new = 0
+    crashed: dict[int, str] = {}
     t0 = time.perf_counter()
     eng = _Engine(engine, workers, scheduler) if specs else None
     status = "running"
@@ -643,6 +724,10 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
         if eng is not None:
             for res in eng.run(specs):
                 i = res["index"]
+                if "crash" in res:
+                    crashed[i] = res["crash"]
+                    bar.set_postfix(failed=nfail, crashed=len(crashed), refresh=False)
+                    continue
                 part = table.iloc[i * chunk_size:(i + 1) * chunk_size]
                 df = _rows_frame(res["rows"], part, metrics)
                 _write_table(df, cpath(i), fmt)
@@ -665,17 +750,21 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
     finally:
         bar.close()
         if eng is not None:
-            eng.close()
+            eng.close(wait=status != "interrupted")
         wall = time.perf_counter() - t0
         meta["status"] = status
         meta["last_call"] = {"engine": engine, "workers": workers, "scheduler": scheduler,
                              "chunks_computed": len(computed), "chunks_skipped": len(skipped), "wall_s": wall,
+                             "chunks_crashed": {str(k): v for k, v in crashed.items()},
                              "sim_steps": steps_new, "sim_steps_per_s": steps_new / wall if wall > 0 else None}
         _atomic_write_bytes(meta_path, json.dumps(meta, indent=2).encode())
     full = (pd.concat([done[i] for i in sorted(done)], ignore_index=True) if done
             else _rows_frame([], table.iloc[:0], metrics))
     summary = summarize(full, metrics, wall_s=wall, sim_steps=steps_new, computed=len(computed),
                         skipped=len(skipped), nrun=nrun, engine=engine, workers=workers)
+    summary["chunks_crashed"] = len(crashed)
+    if crashed:
+        summary["crash"] = next(iter(crashed.values()))[-400:]
     meta["summary"] = summary
     figures = []
     if status == "complete":
@@ -737,6 +826,9 @@ def format_summary(summary: dict, units: dict | None = None) -> str:
             lines.append(f"  {m}: no finite value")
     for e, n in summary.get("errors", {}).items():
         lines.append(f"  failed ×{n}: {e}")
+    if summary.get("chunks_crashed"):
+        lines.append(f"  {summary['chunks_crashed']} chunk(s) crashed as a whole (rerun to retry them); first: "
+                     + summary.get("crash", "").strip().splitlines()[-1])
     return "\n".join(lines)
 
 
@@ -936,7 +1028,8 @@ def benchmark(*, nsim: int = 256, duration: float = 0.02, repeats: int = 3, nthr
     * ``raw_nstep``: one ``Batch.step(nstep=K)`` call (no Python in the loop at all);
     * ``controlled``: :meth:`RectangularBatch.run_moves` (controller + drive + metric tracking).
 
-    Returns sim-steps/s of each and the ratios controlled / raw.
+    Returns sim-steps/s of each (wall clock, and per CPU second of this process: on a shared
+    machine the latter is the steadier ratio when ``nthread`` = 1) and the ratios controlled / raw.
     """
     import mujoco
     from mujoco.batch import Batch
@@ -947,23 +1040,31 @@ def benchmark(*, nsim: int = 256, duration: float = 0.02, repeats: int = 3, nthr
     nsteps = int(round(duration / rb.h))
     raw = Batch(rb.model, nsim, nthread)
     best = {"raw_loop": math.inf, "raw_nstep": math.inf, "controlled": math.inf}
-    for _ in range(repeats):
-        raw.reset(keyframe=rb._home)
-        t = time.perf_counter()
+    cpu = dict(best)
+
+    def timed(key, fn):
+        c, t = time.process_time(), time.perf_counter()
+        fn()
+        best[key] = min(best[key], time.perf_counter() - t)
+        cpu[key] = min(cpu[key], time.process_time() - c)
+
+    def raw_loop():
         for _k in range(nsteps):
             raw.step()
-        best["raw_loop"] = min(best["raw_loop"], time.perf_counter() - t)
+
+    for _ in range(repeats):
         raw.reset(keyframe=rb._home)
-        t = time.perf_counter()
-        raw.step(nstep=nsteps)
-        best["raw_nstep"] = min(best["raw_nstep"], time.perf_counter() - t)
-        t = time.perf_counter()
-        rb.run_moves(duration=duration)
-        best["controlled"] = min(best["controlled"], time.perf_counter() - t)
+        timed("raw_loop", raw_loop)
+        raw.reset(keyframe=rb._home)
+        timed("raw_nstep", lambda: raw.step(nstep=nsteps))
+        timed("controlled", lambda: rb.run_moves(duration=duration))
     rate = {k: nsim * nsteps / v for k, v in best.items()}
+    rate_cpu = {k: nsim * nsteps / v for k, v in cpu.items()}
     return {"nsim": nsim, "steps": nsteps, "nthread": nthread, "sim_steps_per_s": rate,
             "controlled_over_raw_loop": rate["controlled"] / rate["raw_loop"],
             "controlled_over_raw_nstep": rate["controlled"] / rate["raw_nstep"],
+            "cpu_sim_steps_per_s": rate_cpu,
+            "cpu_controlled_over_raw_nstep": rate_cpu["controlled"] / rate_cpu["raw_nstep"],
             "mujoco": mujoco.__version__, "load_average": os.getloadavg(), "cpus": os.cpu_count()}
 
 
@@ -1062,5 +1163,92 @@ def exp_rectangular_monte_carlo(ctx: ExperimentContext) -> ExperimentResult:
                 "sensitivity": "Sensitivity ranking: Spearman rank correlation of each motor constant with each metric"}
         for f in figs:
             res.figure(f, caps.get(Path(f).stem, Path(f).stem))
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+POGO_REPORT_GRID = ("kappa=4:10:13", "mw=0.14:0.34:21")     # κ step 0.5, mw step 0.01 kg (report)
+POGO_CLI_GRID = ("kappa=4:10:25", "mw=0.14:0.34:41")        # κ step 0.25, mw step 0.005 kg (the finer study)
+
+
+@experiment("pogo", "feasibility_fine_map", title="Feasibility map at 0.01° over a finer gear-ratio × wheel-mass grid",
+            reproduces="seed 003 figs 7-8, appendix A2 (finer than its 1 × 0.01 kg grid)",
+            source="seed 003 (RoboPogo report)", cost_s=60)
+def exp_pogo_fine_map(ctx: ExperimentContext) -> ExperimentResult:
+    """The appendix-A2 bisection continued to 0.01°, at 24 V, on a grid twice as fine in κ, through the
+    sweep engine and the pogo module's own ``SweepAdapter`` (batched rollouts)."""
+    from .systems import pogo
+    eid = "pogo.feasibility_fine_map"
+    res = ExperimentResult(eid, "pogo", "Feasibility map, finer grid, 0.01° bisection", "seed 003 figs 7-8")
+    t0 = time.perf_counter()
+    grid = POGO_REPORT_GRID if not ctx.quick else ("kappa=4:10:4", "mw=0.14:0.34:5")
+    design = Design("grid", tuple(parse_grid(list(grid))))
+    volts = pogo.PUBLISHED.si("V_feas")
+    out = Path(ctx.out_dir) / "pogo" / "sweep_fine_map"
+    sw = run_sweep("pogo", design, out_dir=out, metrics=["max_angle_deg", "fine_angle_deg", "inertia_ratio"],
+                   options={"fine": 0.01, "volts": volts}, plots=ctx.plots, progress=False)
+    t = sw.table[sw.table["status"] == "ok"]
+    best = t.loc[t["fine_angle_deg"].idxmax()]
+    res.metrics = {"grid": list(grid), "runs": len(sw.table), "failed": sw.summary["failed"], "volts": volts,
+                   "best": {"fine_angle_deg": float(best["fine_angle_deg"]), "kappa": float(best["kappa"]),
+                            "mw": float(best["mw"]), "inertia_ratio": float(best["inertia_ratio"])},
+                   "sweep": {k: sw.summary[k] for k in ("wall_s", "sim_steps", "sim_steps_per_s")}}
+    res.add(Comparison(f"{eid}.max_angle", "seed 003 (RoboPogo report)", "seed 003, sec. 2.1 and figs 7-8",
+                       "largest recoverable initial angle on the finer grid (0.01° bisection, 24 V)", "deg", 8.0,
+                       float(best["fine_angle_deg"]), None, atol=0.5, errata="E003-04",
+                       note="as pogo.feasibility (24 V = the text's voltage); a finer grid can only raise the maximum"))
+    res.add(Comparison(f"{eid}.best_gear", "seed 003 (RoboPogo report)", "seed 003, sec. 2.4 / fig. 8",
+                       "gear ratio at the maximum (finer grid)", "-", [7.0, 10.0], float(best["kappa"]), None,
+                       note="source value is the band 'between 7 and 10'; the surface is flat near its top"))
+    res.notes.append(f"Report grid {' × '.join(grid)} ({len(sw.table)} runs); the finer study: `mjarm sweep pogo "
+                     f"--grid {POGO_CLI_GRID[0]} --grid {POGO_CLI_GRID[1]} --metric fine_angle_deg --option fine=0.01 "
+                     f"--option volts={volts:g}`.")
+    for f in sw.figures:
+        res.figure(f, {"map_fine_angle_deg": "Largest recoverable angle (0.01° bisection) over κ × mw, 24 V "
+                                             "(cf. seed 003 fig. 7, on a finer grid)",
+                       "map_max_angle_deg": "The appendix's 0.5° bisection on the same grid",
+                       "map_inertia_ratio": "Inertia ratio Imc/Ipa over the grid"}.get(Path(f).stem, Path(f).stem))
+    res.runtime_s = time.perf_counter() - t0
+    return res
+
+
+REVOLUTE_REPORT_GRID = ("delay3=0:0.25:6", "load=0:0.195:2")      # 0, 50, ..., 250 ms × {0, 0.195}
+REVOLUTE_CLI_GRID = ("delay3=0:0.3:31", "load=0:0.2:11")          # 10 ms × 0.02 oz·s²/in
+
+
+@experiment("revolute", "delay3_map", title="JOINT3-delay map: delay × payload → JOINT2 reverse motion and move time",
+            reproduces="ch. IX.B.2.a (Figs 9.49-9.50) and ch. X, as a map", source="seed 000 (Kalogiros 1987, NPS thesis)",
+            cost_s=60)
+def exp_revolute_delay_map(ctx: ExperimentContext) -> ExperimentResult:
+    """The thesis delays JOINT3's step by 150 ms to remove JOINT2's reverse motion (load 0.195, gravity);
+    the map shows the reverse excursion and the move time over the delay and the payload."""
+    eid = "revolute.delay3_map"
+    res = ExperimentResult(eid, "revolute", "JOINT3-delay map (gravity, published parameters)", "ch. IX.B.2.a, ch. X")
+    t0 = time.perf_counter()
+    grid = REVOLUTE_REPORT_GRID if not ctx.quick else ("delay3=0:0.15:2", "load=0:0.195:2")
+    design = Design("grid", tuple(parse_grid(list(grid))))
+    out = Path(ctx.out_dir) / "revolute" / "sweep_delay3_map"
+    sw = run_sweep("revolute", design, out_dir=out, params="published", gravity=True,
+                   metrics=["move_time_s", "joint2_min_position_rad", "joint2_reverse_s"], plots=ctx.plots,
+                   progress=False)
+    t = sw.table
+    res.metrics = {"grid": list(grid), "runs": len(t), "failed": sw.summary["failed"],
+                   "table": t[["delay3", "load", "move_time_s", "joint2_min_position_rad", "joint2_reverse_s",
+                               "status"]].to_dict(orient="records"),
+                   "sweep": {k: sw.summary[k] for k in ("wall_s", "sim_steps", "sim_steps_per_s")}}
+    at = t[(np.isclose(t["load"], 0.195)) & (t["status"] == "ok")]
+    if len(at):
+        res.notes.append("Load 0.195 with gravity, JOINT2's largest reverse excursion [rad] by JOINT3 delay: " + ", ".join(
+            f"{d * 1e3:.0f} ms: {abs(x):.4f}" for d, x in zip(at["delay3"], at["joint2_min_position_rad"]))
+            + " (the thesis: 150 ms eliminates it; see revolute.delay3 and errata E000-V10).")
+    res.notes.append(f"Report grid {' × '.join(grid)}; the finer map: `mjarm sweep revolute --params published --gravity "
+                     f"--grid {REVOLUTE_CLI_GRID[0]} --grid {REVOLUTE_CLI_GRID[1]} --workers 2` (the revolute arm has no "
+                     "batch adapter yet: the plain per-run loop in worker processes).")
+    for f in sw.figures:
+        res.figure(f, {"map_joint2_min_position_rad": "JOINT2's reverse excursion (min of CR2 − CR2(0) along its move) "
+                                                      "over JOINT3's delay × payload, gravity on (cf. Figs 9.49-9.50)",
+                       "map_move_time_s": "Move time (slowest joint's 2 % settling) over delay × payload; blank: "
+                                          "not settled within 1 s",
+                       "map_joint2_reverse_s": "How long JOINT2 moves against its command [s]"}.get(Path(f).stem, Path(f).stem))
     res.runtime_s = time.perf_counter() - t0
     return res
