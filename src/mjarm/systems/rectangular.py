@@ -23,6 +23,8 @@ from ..actuators import DCMotorDrive, dcmotor_voltage_scale
 from ..controllers.curve_following import CurveFollower, JointEncoders
 from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
+from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
+from ..moves import parse_vector, threshold_search
 from ..params import P, ParamSet, parse_assignments
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
@@ -193,27 +195,6 @@ def build(p: ParamSet = AS_RUN, *, load: float = 0.0, gravity: bool = False, tim
 # ----------------------------------------------------------------------------------------------
 # Closed-loop runs
 # ----------------------------------------------------------------------------------------------
-@dataclasses.dataclass
-class Move:
-    """One closed-loop run in thesis units (inches, in/s, V, A), axis order x, y, z."""
-
-    t: np.ndarray
-    c: np.ndarray        # model position C [in]
-    cdot: np.ndarray     # model velocity Ċ [in/s]
-    xdot: np.ndarray     # commanded velocity Ẋ [in/s]
-    cr: np.ndarray       # motor (arm) position CR [in]
-    crdot: np.ndarray    # motor velocity ĊR [in/s]
-    r: np.ndarray        # command R [in]
-    v: np.ndarray        # amplifier output [V]
-    current: np.ndarray  # armature current [A]
-    km: np.ndarray       # model gain Km
-    meta: dict
-
-    @property
-    def error(self) -> np.ndarray:
-        return self.r - self.cr
-
-
 def _command_fn(targets_rad: np.ndarray, disturbance: dict | None):
     """R(t) in motor rad: the step, plus App. D's pulse 10·(STEP(t0) − STEP(t0 + 2 ms)) if asked."""
     if not disturbance:
@@ -326,15 +307,6 @@ def reference_run(p: ParamSet = AS_RUN, *, load: float = 0.0, gravity: bool = Fa
 # ----------------------------------------------------------------------------------------------
 # Metrics
 # ----------------------------------------------------------------------------------------------
-def _last_exit(t, err, band):
-    """Time after which |err| stays ≤ band (the first sample after the last excursion); nan if never."""
-    out = np.abs(err) > band
-    if not out.any():
-        return float(t[0])
-    i = int(np.flatnonzero(out)[-1])
-    return float(t[i + 1]) if i + 1 < len(t) else float("nan")
-
-
 def metrics(mv: Move, *, t_from: float = 0.0) -> dict:
     """Move time, 2 % settling times, overshoot and steady-state error band (thesis units).
 
@@ -351,11 +323,10 @@ def metrics(mv: Move, *, t_from: float = 0.0) -> dict:
     r_final = r[-1]
     start = cr[0]
     step = r_final - start
-    direction = np.where(step >= 0, 1.0, -1.0)
     err = r_final - cr
     settle = [_last_exit(t, err[:, i], SETTLE_FRACTION * max(abs(step[i]), 1e-12)) - t[0] for i in range(3)]
     move_axes = [_last_exit(t, err[:, i], MOVE_BAND_IN) - t[0] for i in range(3)]
-    overshoot = ((cr - r_final) * direction).max(axis=0)
+    overshoot = _overshoot(cr, r_final)
     tail = t >= t[-1] - 0.010
     sse = np.abs(err[tail]).max(axis=0)
     return {"move_time_s": float(np.max(move_axes)), "axis_move_time_s": move_axes,
@@ -365,19 +336,7 @@ def metrics(mv: Move, *, t_from: float = 0.0) -> dict:
 
 def compare_moves(a: Move, b: Move) -> dict:
     """MuJoCo vs reference: largest position difference (fraction of the stroke) and time differences."""
-    n = min(len(a.t), len(b.t))
-    if not np.allclose(a.t[:n], b.t[:n], atol=1e-9):
-        tb = b.t
-        cr_b = np.stack([np.interp(a.t, tb, b.cr[:, i]) for i in range(3)], axis=1)
-        n = len(a.t)
-    else:
-        cr_b = b.cr[:n]
-    stroke = np.maximum(np.abs(a.r[-1] - a.cr[0]), 1e-12)
-    dpos = np.abs(a.cr[:n] - cr_b[:n]).max(axis=0) / stroke
-    ma, mb = metrics(a), metrics(b)
-    return {"max_position_diff_fraction_of_stroke": dpos.tolist(),
-            "move_time_diff_s": ma["move_time_s"] - mb["move_time_s"],
-            "settle_time_diff_s": (np.array(ma["settle_time_s"]) - np.array(mb["settle_time_s"])).tolist()}
+    return _compare_moves(a, b, metrics)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -410,27 +369,18 @@ def critical_load(p: ParamSet = AS_RUN, *, gravity: bool = False, targets_in=Non
     """
     fn = _overshoots if engine == "mujoco" else _overshoots_reference
     t0 = time.perf_counter()
-    nev = 0
     pool = ProcessPoolExecutor(probes) if probes > 1 else None
     try:
-        if fn((p, hi, gravity, targets_in, duration)) is False:
-            return {"critical_load": None, "criterion": CRITERION, "evaluations": 1,
-                    "wall_time_s": time.perf_counter() - t0, "note": f"no overshoot up to {hi}"}
-        while hi - lo > tol:
-            loads = np.linspace(lo, hi, probes + 2)[1:-1]
-            args = [(p, float(x), gravity, targets_in, duration) for x in loads]
-            res = list(pool.map(fn, args)) if pool else [fn(a) for a in args]
-            nev += len(res)
-            for x, over in zip(loads, res):
-                if over:
-                    hi = float(x)
-                    break
-                lo = float(x)
+        res = threshold_search(fn, lambda x: (p, x, gravity, targets_in, duration), lo=lo, hi=hi, tol=tol,
+                               probes=probes, pool=pool)
     finally:
         if pool:
             pool.shutdown()
-    return {"critical_load": round(0.5 * (lo + hi), 4), "bracket": [lo, hi], "criterion": CRITERION,
-            "evaluations": nev, "wall_time_s": time.perf_counter() - t0}
+    if not res["failed_at_hi"]:
+        return {"critical_load": None, "criterion": CRITERION, "evaluations": res["evaluations"],
+                "wall_time_s": time.perf_counter() - t0, "note": f"no overshoot up to {hi}"}
+    return {"critical_load": round(0.5 * (res["lo"] + res["hi"]), 4), "bracket": [res["lo"], res["hi"]],
+            "criterion": CRITERION, "evaluations": res["evaluations"], "wall_time_s": time.perf_counter() - t0}
 
 
 def critical_load_analytic(p: ParamSet, *, gravity: bool = False) -> np.ndarray:
@@ -519,16 +469,7 @@ def _resolve(args) -> tuple[ParamSet, float, list | None]:
     if sets:
         p = p.replace(label=p.name + "+set", **sets)
     load = check_finite_number("--load", args.load, lo=0.0, hi=100.0)
-    targets = None
-    if args.step:
-        try:
-            targets = [float(s) for s in args.step.split(",")]
-        except ValueError:
-            raise ParameterError("--step", args.step, "three comma-separated numbers (inches)") from None
-        if len(targets) != 3:
-            raise ParameterError("--step", args.step, "three comma-separated numbers (inches)")
-        for i, x in enumerate(targets):
-            check_finite_number(f"--step[{i}]", x, lo=-10.0, hi=10.0)
+    targets = parse_vector("--step", args.step, 3, lo=-10.0, hi=10.0, unit="inches")
     return p, load, targets
 
 

@@ -31,6 +31,8 @@ from ..actuators import DCMotorDrive, dcmotor_voltage_scale
 from ..controllers.curve_following import CurveFollower, JointEncoders
 from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
+from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
+from ..moves import parse_vector, threshold_search
 from ..params import P, ParamSet, parse_assignments
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
@@ -190,27 +192,6 @@ def build(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False,
 # ----------------------------------------------------------------------------------------------
 # Closed-loop runs
 # ----------------------------------------------------------------------------------------------
-@dataclasses.dataclass
-class Move:
-    """One closed-loop run, thesis units (rad, rad/s, V, A), joint order waist, shoulder, elbow."""
-
-    t: np.ndarray
-    c: np.ndarray
-    cdot: np.ndarray
-    xdot: np.ndarray
-    cr: np.ndarray
-    crdot: np.ndarray
-    r: np.ndarray
-    v: np.ndarray
-    current: np.ndarray
-    km: np.ndarray
-    meta: dict
-
-    @property
-    def error(self) -> np.ndarray:
-        return self.r - self.cr
-
-
 def command_fn(targets: np.ndarray, *, delay3: float = 0.0, disturbance: dict | None = None):
     """RR(t) [rad]: steps at t = 0 (JOINT3's at ``delay3``), plus App. I's pulse
     ``50*(STEP(t0) − STEP(t0 + 0.01))`` on every joint when ``disturbance = {"t0": s}``."""
@@ -310,14 +291,6 @@ def reference_run(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool =
 # ----------------------------------------------------------------------------------------------
 # Metrics
 # ----------------------------------------------------------------------------------------------
-def _last_exit(t, err, band):
-    out = np.abs(err) > band
-    if not out.any():
-        return float(t[0])
-    i = int(np.flatnonzero(out)[-1])
-    return float(t[i + 1]) if i + 1 < len(t) else float("nan")
-
-
 def metrics(mv: Move) -> dict:
     """Per-joint metrics in thesis units (rad, s), joint order waist, shoulder, elbow.
 
@@ -338,7 +311,7 @@ def metrics(mv: Move) -> dict:
     err = r_final - cr
     settle = [_last_exit(t, err[:, i], SETTLE_FRACTION * max(abs(step[i]), 1e-12)) for i in range(3)]
     arrive = [_last_exit(t, err[:, i], ARRIVE_BAND_RAD) for i in range(3)]
-    overshoot = ((cr - r_final) * direction).max(axis=0)
+    overshoot = _overshoot(cr, r_final)
     tail = t >= t[-1] - 0.020
     sse = np.abs(err[tail]).max(axis=0)
     v2 = mv.crdot[:, 1] * direction[1]
@@ -362,13 +335,7 @@ def metrics(mv: Move) -> dict:
 
 def compare_moves(a: Move, b: Move) -> dict:
     """MuJoCo vs reference: largest |ΔCR| as a fraction of the stroke, and settling-time differences."""
-    cr_b = np.stack([np.interp(a.t, b.t, b.cr[:, i]) for i in range(3)], axis=1)
-    stroke = np.maximum(np.abs(a.r[-1] - a.cr[0]), 1e-12)
-    dpos = np.abs(a.cr - cr_b).max(axis=0) / stroke
-    ma, mb = metrics(a), metrics(b)
-    return {"max_position_diff_fraction_of_stroke": dpos.tolist(),
-            "settle_time_diff_s": (np.array(ma["settle_time_s"]) - np.array(mb["settle_time_s"])).tolist(),
-            "move_time_diff_s": ma["move_time_s"] - mb["move_time_s"]}
+    return _compare_moves(a, b, metrics)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -412,30 +379,21 @@ def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=Non
         raise ParameterError("engine", engine, "'mujoco' or 'reference'")
     duration = duration or (1.0 if gravity else DURATION)
     t0 = time.perf_counter()
-    nev = 0
     own = pool is None and probes > 1
     if own:
         pool = ProcessPoolExecutor(probes)
     mk = lambda x: (p, float(x), gravity, targets, duration, engine, kind, listing)  # noqa: E731
     try:
-        if not _fails(mk(hi)):
-            return {"critical_load": None, "criterion": CRITERION if kind == "overshoot" else CRITERION_CARRY,
-                    "evaluations": 1, "wall_time_s": time.perf_counter() - t0, "note": f"no failure up to {hi}"}
-        nev = 1
-        while hi - lo > tol:
-            loads = np.linspace(lo, hi, probes + 2)[1:-1]
-            res = list(pool.map(_fails, [mk(x) for x in loads])) if pool else [_fails(mk(x)) for x in loads]
-            nev += len(res)
-            for x, bad in zip(loads, res):
-                if bad:
-                    hi = float(x)
-                    break
-                lo = float(x)
+        res = threshold_search(_fails, mk, lo=lo, hi=hi, tol=tol, probes=probes, pool=pool if probes > 1 else None)
     finally:
         if own:
             pool.shutdown()
-    return {"critical_load": round(0.5 * (lo + hi), 4), "bracket": [lo, hi],
-            "criterion": CRITERION if kind == "overshoot" else CRITERION_CARRY, "evaluations": nev,
+    crit = CRITERION if kind == "overshoot" else CRITERION_CARRY
+    if not res["failed_at_hi"]:
+        return {"critical_load": None, "criterion": crit, "evaluations": res["evaluations"],
+                "wall_time_s": time.perf_counter() - t0, "note": f"no failure up to {hi}"}
+    return {"critical_load": round(0.5 * (res["lo"] + res["hi"]), 4), "bracket": [res["lo"], res["hi"]],
+            "criterion": crit, "evaluations": res["evaluations"],
             "wall_time_s": time.perf_counter() - t0, "engine": engine, "params": p.name, "gravity": gravity}
 
 
@@ -975,16 +933,7 @@ def _resolve(args):
         p = p.replace(label=p.name + "+set", **sets)
     load = check_finite_number("--load", args.load, lo=0.0, hi=10.0)
     delay3 = check_finite_number("--delay3", args.delay3, lo=0.0, hi=5.0)
-    targets = None
-    if args.step:
-        try:
-            targets = [float(s) for s in args.step.split(",")]
-        except ValueError:
-            raise ParameterError("--step", args.step, "three comma-separated numbers (rad)") from None
-        if len(targets) != 3:
-            raise ParameterError("--step", args.step, "three comma-separated numbers (rad)")
-        for i, x in enumerate(targets):
-            check_finite_number(f"--step[{i}]", x, lo=-3.0, hi=3.0)
+    targets = parse_vector("--step", args.step, 3, lo=-3.0, hi=3.0, unit="rad")
     return p, load, delay3, targets
 
 
