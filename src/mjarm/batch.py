@@ -423,7 +423,7 @@ class RectangularBatch:
         crit = R.OVERSHOOT_CRITERION_IN
         failed: dict[int, str] = {}
         lo_a, hi_a = np.full(n, float(lo)), np.full(n, float(hi))
-        nev = np.zeros(n, np.int64)
+        nev = np.ones(n, np.int64)       # the check at hi counts (as rectangular.critical_load counts it)
         self.set_loads(hi_a)
         first = self.run_moves(duration=duration, stop_overshoot=crit)
         failed.update(first.failed)

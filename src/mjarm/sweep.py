@@ -847,7 +847,7 @@ def sensitivity(df, factors, metric) -> dict:
 
 
 def make_plots(df, design: Design, metrics, out_dir: Path, *, units=None, factor_units=None, references=None,
-               system: str = "") -> list[Path]:
+               system: str = "", prefix: str = "") -> list[Path]:
     """Maps (grid: 1 factor a line, 2+ factors a map over the first two, mean over the rest);
     histograms and a sensitivity ranking (Monte Carlo)."""
     from .plots import AXIS_COLORS, COLORS, new_figure, save
@@ -882,7 +882,7 @@ def make_plots(df, design: Design, metrics, out_dir: Path, *, units=None, factor
                     ax[0, 0].legend(loc="upper right")
                 ax[0, 0].set_xlabel(lab(a, factor_units.get(a, "")))
                 ax[0, 0].set_ylabel(lab(b, factor_units.get(b, "")))
-            paths.append(save(fig, out_dir / f"map_{m}.png"))
+            paths.append(save(fig, out_dir / f"{prefix}map_{m}.png"))
     elif design.kind == "monte_carlo":
         for m in metrics:
             v = ok[m].to_numpy(float)
@@ -897,7 +897,7 @@ def make_plots(df, design: Design, metrics, out_dir: Path, *, units=None, factor
                 ax[0, 0].legend(loc="upper right")
             ax[0, 0].set_xlabel(lab(m, units.get(m, "")))
             ax[0, 0].set_ylabel("runs")
-            paths.append(save(fig, out_dir / f"hist_{m}.png"))
+            paths.append(save(fig, out_dir / f"{prefix}hist_{m}.png"))
         if names:
             fig, ax = new_figure(1, len(metrics), title=f"{system}: sensitivity ranking (Spearman ρ, input vs metric)",
                                  figsize=(3.6 * len(metrics) + 1.0, 3.4))
@@ -909,7 +909,7 @@ def make_plots(df, design: Design, metrics, out_dir: Path, *, units=None, factor
                 ax[0, j].axvline(0, color="k", lw=0.6)
                 ax[0, j].set_xlim(-1, 1)
                 ax[0, j].set_xlabel(f"ρ with {m}")
-            paths.append(save(fig, out_dir / "sensitivity.png"))
+            paths.append(save(fig, out_dir / f"{prefix}sensitivity.png"))
     return paths
 
 
@@ -1116,7 +1116,7 @@ def exp_rectangular_monte_carlo(ctx: ExperimentContext) -> ExperimentResult:
     res = ExperimentResult(eid, "rectangular", "Monte Carlo tolerance study (Kt, Kv, R, L ±10 %)",
                            "ch. VI.C, Figs 6.22-6.39")
     t0 = time.perf_counter()
-    out = Path(ctx.out_dir) / "rectangular" / "sweep_monte_carlo"
+    out = Path(ctx.out_dir) / "sweep_monte_carlo"      # ctx.out_dir: the system's directory
     st = rectangular_monte_carlo(n, out_dir=out)
     sw, smp, cr = st["result"], st["samples"], st["corner_rows"]
     for (name, _vals, thesis), (_, row) in zip(st["corners"], cr.iterrows()):
@@ -1153,16 +1153,16 @@ def exp_rectangular_monte_carlo(ctx: ExperimentContext) -> ExperimentResult:
         refs = {"critical_load": [(f"{c[0]} (thesis {c[2]})", float(r["critical_load"]))
                                   for c, (_, r) in zip(st["corners"], cr.iterrows())],
                 "move_time_s": [("thesis: 42 ms (Fig. 6.2)", 0.042)]}
-        figs = make_plots(smp, st["design"], ["critical_load", "move_time_s"], Path(ctx.out_dir) / "rectangular",
+        figs = make_plots(smp, st["design"], ["critical_load", "move_time_s"], Path(ctx.out_dir),
                           units={"critical_load": "oz·s²/in", "move_time_s": "s"}, references=refs,
-                          system="rectangular arm")
+                          system="rectangular arm", prefix="monte_carlo_")
         caps = {"hist_critical_load": "Critical load over the ±10 % Kt, Kv, R, L box (dashed: the four corner cases "
                                       "of ch. VI.C computed by the same batch)",
                 "hist_move_time_s": "Unloaded move time (slowest axis within 1e-4 in) over the ±10 % box; dashed: "
                                     "the thesis' 42 ms read off Fig. 6.2",
                 "sensitivity": "Sensitivity ranking: Spearman rank correlation of each motor constant with each metric"}
         for f in figs:
-            res.figure(f, caps.get(Path(f).stem, Path(f).stem))
+            res.figure(f, caps.get(Path(f).stem.removeprefix("monte_carlo_"), Path(f).stem))
     res.runtime_s = time.perf_counter() - t0
     return res
 
@@ -1184,7 +1184,7 @@ def exp_pogo_fine_map(ctx: ExperimentContext) -> ExperimentResult:
     grid = POGO_REPORT_GRID if not ctx.quick else ("kappa=4:10:4", "mw=0.14:0.34:5")
     design = Design("grid", tuple(parse_grid(list(grid))))
     volts = pogo.PUBLISHED.si("V_feas")
-    out = Path(ctx.out_dir) / "pogo" / "sweep_fine_map"
+    out = Path(ctx.out_dir) / "sweep_fine_map"
     sw = run_sweep("pogo", design, out_dir=out, metrics=["max_angle_deg", "fine_angle_deg", "inertia_ratio"],
                    options={"fine": 0.01, "volts": volts}, plots=ctx.plots, progress=False)
     t = sw.table[sw.table["status"] == "ok"]
@@ -1227,7 +1227,7 @@ def exp_revolute_delay_map(ctx: ExperimentContext) -> ExperimentResult:
     t0 = time.perf_counter()
     grid = REVOLUTE_REPORT_GRID if not ctx.quick else ("delay3=0:0.15:2", "load=0:0.195:2")
     design = Design("grid", tuple(parse_grid(list(grid))))
-    out = Path(ctx.out_dir) / "revolute" / "sweep_delay3_map"
+    out = Path(ctx.out_dir) / "sweep_delay3_map"
     sw = run_sweep("revolute", design, out_dir=out, params="published", gravity=True,
                    metrics=["move_time_s", "joint2_min_position_rad", "joint2_reverse_s"], plots=ctx.plots,
                    progress=False)
