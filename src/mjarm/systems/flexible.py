@@ -811,7 +811,10 @@ def exp_thesis_tables(ctx: ExperimentContext) -> ExperimentResult:
                 errata = "E002-08"
             else:
                 errata = "E002-09"
-            r.add(_cmp(f"table5.{load:g}kg.kp{kp:g}", "Table 5", f"max required torque, {load:g} kg, Kp={kp:g}",
+            if load == 0.0:
+                pass        # the no-load row is compared once, by flexible.table5_noload (same ids)
+            else:
+                r.add(_cmp(f"table5.{load:g}kg.kp{kp:g}", "Table 5", f"max required torque, {load:g} kg, Kp={kp:g}",
                        "N·m", pub, ours, rtol=TOL_PRINTED if load else TOL_TABLE5_NOLOAD, errata=errata,
                        note=(f"T_req(t=0) = {t0:.3f}; " + (err or "") + (f"; dt=1 ms: {err_fine}" if err_fine else
                              f"; dt=1 ms: {np.max(np.abs(run_fine.torque_req)):.3f}"))))
