@@ -1212,7 +1212,7 @@ def exp_pogo_fine_map(ctx: ExperimentContext) -> ExperimentResult:
     return res
 
 
-REVOLUTE_REPORT_GRID = ("delay3=0:0.25:6", "load=0:0.195:2")      # 0, 50, ..., 250 ms × {0, 0.195}
+REVOLUTE_REPORT_GRID = ("delay3=0:0.3:7", "load=0:0.195:3")       # 0, 50, ..., 300 ms × {0, 0.0975, 0.195}
 REVOLUTE_CLI_GRID = ("delay3=0:0.3:31", "load=0:0.2:11")          # 10 ms × 0.02 oz·s²/in
 
 
