@@ -980,10 +980,15 @@ def main(args) -> int:
         tag = hashlib.sha256(json.dumps([args.system, args.params, sets, design.as_dict(), metrics, options,
                                          args.gravity], sort_keys=True).encode()).hexdigest()[:10]
         out = Path("sweeps") / f"{args.system}-{tag}"
-    res = run_sweep(args.system, design, out_dir=out, metrics=metrics, params=args.params, sets=sets,
-                    gravity=args.gravity, options=options, engine=args.engine, workers=args.workers,
-                    scheduler=args.scheduler, chunk_size=args.chunk_size, fmt=args.format,
-                    progress=not args.no_progress, plots=not args.no_plots, max_chunks=args.max_chunks)
+    try:
+        res = run_sweep(args.system, design, out_dir=out, metrics=metrics, params=args.params, sets=sets,
+                        gravity=args.gravity, options=options, engine=args.engine, workers=args.workers,
+                        scheduler=args.scheduler, chunk_size=args.chunk_size, fmt=args.format,
+                        progress=not args.no_progress, plots=not args.no_plots, max_chunks=args.max_chunks)
+    except KeyboardInterrupt:
+        print(f"mjarm: sweep interrupted; the finished chunks are in {out}: rerun the same command to resume",
+              file=sys.stderr)
+        return 130
     if args.json:
         print(json.dumps(_json_safe({"out": str(res.out_dir), "status": res.meta["status"], **res.summary})))
     else:
@@ -1005,9 +1010,6 @@ def _standalone(argv=None) -> int:
     except ParameterError as exc:
         print(f"mjarm: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("mjarm: interrupted; rerun the same command to resume", file=sys.stderr)
-        return 130
     del argparse
 
 
