@@ -124,6 +124,7 @@ def test_batch_refuses_non_batchable_differences():
 
 def test_batchdata_views_are_live():
     arm = R.build(R.AS_RUN, timestep=R.MUJOCO_TIMESTEP)
+    flags0 = int(arm.model.opt.disableflags)
     b = mjbatch.Batch(arm.model, 3, 1)
     bd = BatchData(b)
     bd.ctrl[1, 0] = 2.5
@@ -132,5 +133,5 @@ def test_batchdata_views_are_live():
     assert bd.time == arm.model.opt.timestep
     assert bd.act[1, 0] > 0 and bd.act[0, 0] == 0
     contact = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    assert arm.model.opt.disableflags & contact == 0          # the system's model is left alone
+    assert int(arm.model.opt.disableflags) == flags0          # the system's model is left alone
     assert RectangularBatch([R.AS_RUN]).model.opt.disableflags & contact == contact

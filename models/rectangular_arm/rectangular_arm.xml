@@ -17,7 +17,10 @@
 -->
 <mujoco model="rectangular_arm">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="5e-05" integrator="Euler" gravity="0 0 0"/>
+  <!-- no geom collides (all are visual), so collision detection is switched off -->
+  <option timestep="5e-05" integrator="Euler" gravity="0 0 0">
+    <flag contact="disable"/>
+  </option>
 
   <default>
     <default class="visual">

@@ -88,15 +88,16 @@ def load_all(*, strict: bool = False) -> None:
     import traceback
     import warnings
     from . import systems
-    for info in pkgutil.iter_modules(systems.__path__):
-        if info.name.startswith("_"):
-            continue
-        name = f"{systems.__name__}.{info.name}"
+    names = [f"{systems.__name__}.{info.name}" for info in pkgutil.iter_modules(systems.__path__)
+             if not info.name.startswith("_")]
+    names.append("mjarm.sweep")          # the sweep studies (Monte Carlo, maps) register experiments too
+    for name in names:
+        info_name = name.rsplit(".", 1)[1]
         try:
             importlib.import_module(name)
-            LOAD_ERRORS.pop(info.name, None)
+            LOAD_ERRORS.pop(info_name, None)
         except Exception as exc:
             if strict:
                 raise
-            LOAD_ERRORS[info.name] = traceback.format_exc()
+            LOAD_ERRORS[info_name] = traceback.format_exc()
             warnings.warn(f"mjarm: system module {name} failed to import: {exc!r}", RuntimeWarning, stacklevel=2)
