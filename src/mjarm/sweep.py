@@ -963,7 +963,10 @@ def design_from_args(args, ad, base: ParamSet) -> Design:
     if args.spread:
         raise ParameterError("--spread", args.spread, "with --monte-carlo N")
     if not args.grid:
-        raise ParameterError("design", None, "--grid NAME=LO:HI:N ... or --monte-carlo N --spread NAME=±X% ...")
+        default = getattr(ad, "DEFAULT_GRID", None)      # a system's own study, e.g. the pogo's appendix-A2 grid
+        if not default:
+            raise ParameterError("design", None, "--grid NAME=LO:HI:N ... or --monte-carlo N --spread NAME=±X% ...")
+        return Design("grid", tuple(parse_grid(list(default))))
     return Design("grid", tuple(parse_grid(args.grid)))
 
 

@@ -1196,6 +1196,10 @@ class SweepAdapter:
     Options: ``volts`` (default the set's V_feas), ``duration`` (2 s), ``accuracy``, ``fine``.
     """
 
+    # `mjarm sweep pogo` without --grid: the feasibility map of appendix A2 (κ = 4..10 step 1,
+    # mw = 0.14..0.34 kg step 0.01, the code's ranges)
+    DEFAULT_GRID = ("kappa=4:10:7", "mw=0.14:0.34:21")
+
     name = SYSTEM
     METRICS = ("max_angle_deg", "fine_angle_deg", "inertia_ratio")
     DEFAULT_METRICS = ("max_angle_deg", "fine_angle_deg", "inertia_ratio")
