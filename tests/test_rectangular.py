@@ -232,7 +232,7 @@ def test_no_warnings_under_random_voltages():
     arm = R.build(R.AS_RUN, gravity=True, load=0.5)
     m, d = arm.model, mujoco.MjData(arm.model)
     rng = np.random.default_rng(0)
-    for k in range(20000):
+    for k in range(int(round(2.0 / m.opt.timestep))):        # 2 s of simulated time, new voltages every ms
         if k % 100 == 0:
             u = rng.uniform(-150, 150, 3)
         arm.drive.apply(d, u)
