@@ -768,9 +768,8 @@ def _controller_experiment(ctx, name: str, laws) -> ExperimentResult:
                                    quantity=f"final estimate of {n}", unit="kg" if n == "m3" else "kg·m²",
                                    source_value=true[n], value=m["a_final"][k], rtol=0.05, errata="E001-12",
                                    note="source: m3, Iyy3, Izz3 converge, Ixx3 does not; rtol 0.05 = 'converged'"))
-        if ctx.video and law == laws[0]:
-            v = render_cycle(Path(ctx.out_dir) / f"pickplace_{name}.mp4", rn=rn)
-            res.videos.append({"path": v["path"], "poster": v.get("poster"), "caption": f"{name} ({law})"})
+        # the report renders the system's key move once (pickplace.kinematics: one pick-and-place cycle);
+        # each controller's run can be rendered with `mjarm run pickplace --controller NAME --video FILE`
     res.runtime_s = time.time() - t0
     return res
 
