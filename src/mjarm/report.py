@@ -351,6 +351,18 @@ def _relocate(path: str, out_dir: Path, system: str, t_start: float, problems: l
         return dest.relative_to(out_dir).as_posix()
 
 
+def _to_videos(rel: str, out_dir: Path, system: str) -> str:
+    """Move a relocated render (mp4 or its poster) into ``out_dir/videos/`` as ``<system>_<name>``."""
+    src = out_dir / rel
+    if not src.is_file() or Path(rel).parts[:1] == ("videos",):
+        return rel
+    name = src.name if src.name.startswith(f"{system}_") else f"{system}_{src.name}"
+    dest = out_dir / "videos" / name
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    shutil.move(str(src), dest)
+    return dest.relative_to(out_dir).as_posix()
+
+
 def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: float, quick: bool,
                    jobs: int, only: str | None, video: bool, import_errors: dict, errata: list) -> dict:
     """Assemble the ``results.json`` document from the worker payloads (deterministic order)."""
@@ -386,9 +398,11 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
         videos = []
         for v in res["videos"]:
             vv = dict(v)
-            vv["path"] = _relocate(v["path"], out_dir, e.system, t_start, problems, f"{e.id} video")
+            vv["path"] = _to_videos(_relocate(v["path"], out_dir, e.system, t_start, problems, f"{e.id} video"),
+                                    out_dir, e.system)
             if v.get("poster"):
-                vv["poster"] = _relocate(v["poster"], out_dir, e.system, t_start, problems, f"{e.id} poster")
+                vv["poster"] = _to_videos(_relocate(v["poster"], out_dir, e.system, t_start, problems,
+                                                    f"{e.id} poster"), out_dir, e.system)
             else:
                 problems.append(f"{e.id} video {v['path']}: no poster PNG")
             videos.append(vv)
@@ -839,7 +853,7 @@ def write_html(doc: dict, out_dir: Path, errata: list) -> Path:
                         H.append(f'<figure><img src="{_h(poster)}" alt="poster: {_h(v.get("caption", ""))}" '
                                  f'onerror="{_ONERR}"><figcaption>Poster frame. {_h(v.get("caption", ""))}'
                                  "</figcaption></figure>")
-                    H.append(f'<figure><video controls preload="metadata" width="640"'
+                    H.append('<figure><video controls preload="metadata" width="640"'
                              + (f' poster="{_h(poster)}"' if poster else "")
                              + ' onloadedmetadata="this.setAttribute(\'data-loaded\', this.videoWidth+\'x\'+'
                                'this.videoHeight)">'
