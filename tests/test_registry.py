@@ -83,3 +83,12 @@ def test_assign_to_sets_routes_each_name_to_every_set_that_holds_it():
         assign_to_sets({"z": 1.0}, a, b)
     with pytest.raises(ParameterError, match="x"):
         assign_to_sets({"x": -1.0}, a, b)          # the Param's own range (lo = 0)
+
+
+@pytest.mark.parametrize("name", sorted(n for n, s in registry.SYSTEMS.items() if s.critical_load))
+def test_critical_load_takes_no_load_option(name):
+    """`mjarm critical-load SYSTEM` searches the load, so `--load` is refused (exit 2), not parsed and ignored."""
+    from mjarm import cli
+    with pytest.raises(SystemExit) as ex:
+        cli.main(["critical-load", name, "--load", "0.1"])
+    assert ex.value.code == 2

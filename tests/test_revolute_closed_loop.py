@@ -123,3 +123,28 @@ def test_cli_run_schema_and_bad_values():
                 dict(set=["Nope=1"]), dict(set=["Kt=-3"]), dict(params="other")):
         with pytest.raises(ParameterError):
             R.run_cli(_args(**bad))
+
+
+def test_critical_load_cli_passes_delay3_to_every_probe_and_has_no_load_option(monkeypatch):
+    """`critical-load revolute --delay3 S` searches with JOINT3's step delayed in every probe (it used
+    to be parsed and dropped); `--load` is what the search finds, so the command does not take it."""
+    from mjarm import cli
+
+    seen = []
+    real_run = R.run
+
+    def spy(p, **kw):
+        seen.append(kw.get("delay3"))
+        return real_run(p, **kw)
+
+    monkeypatch.setattr(R, "run", spy)
+    ns = argparse.Namespace(gravity=False, set=[], params="published", json=True, step=None, delay3=0.15,
+                            probes=1, criterion=None)
+    out = R.critical_load_cli(ns)
+    assert out["delay3"] == 0.15 and seen and set(seen) == {0.15}
+    assert out["evaluations"] == len(seen)
+    with pytest.raises(ParameterError, match="--criterion"):
+        R.critical_load_cli(argparse.Namespace(**{**vars(ns), "criterion": "settle"}))
+    with pytest.raises(SystemExit) as ex:
+        cli.main(["critical-load", "revolute", "--load", "0.1"])
+    assert ex.value.code == 2

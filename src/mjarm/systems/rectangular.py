@@ -446,8 +446,9 @@ def plot_move(mv: Move, out_dir: Path, stem: str, title: str, *, ref: Move | Non
 # ----------------------------------------------------------------------------------------------
 # CLI
 # ----------------------------------------------------------------------------------------------
-def _add_common(parser) -> None:
-    parser.add_argument("--load", type=float, default=0.0, help="payload [oz·s²/in] (thesis 'LOAD')")
+def _add_common(parser, *, with_load: bool = True) -> None:
+    if with_load:  # critical-load searches the load: no --load there
+        parser.add_argument("--load", type=float, default=0.0, help="payload [oz·s²/in] (thesis 'LOAD')")
     parser.add_argument("--gravity", action="store_true", help="include gravity on the z axis (App. E)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable")
@@ -466,7 +467,7 @@ def add_run_arguments(parser) -> None:
 
 def _resolve(args) -> tuple[ParamSet, float, list | None]:
     (p,) = apply_set_arguments(args.set, param_set(args.params))
-    load = check_finite_number("--load", args.load, lo=0.0, hi=LOAD_MAX)
+    load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     targets = parse_vector("--step", args.step, 3, lo=-10.0, hi=10.0, unit="inches")
     return p, load, targets
 
@@ -503,7 +504,7 @@ def summarize(out: dict) -> str:
 
 
 def add_critical_load_arguments(parser) -> None:
-    _add_common(parser)
+    _add_common(parser, with_load=False)
     parser.add_argument("--probes", type=int, default=1, help="parallel probes per bisection round (processes)")
 
 

@@ -418,12 +418,12 @@ CRITERION_CARRY = (f"maximum load = the largest payload for which every joint se
 
 
 def _fails(args) -> bool:
-    p, load, gravity, targets, duration, engine, kind, listing = args
+    p, load, gravity, targets, duration, engine, kind, listing, delay3 = args
     if engine == "mujoco":
-        mv = run(p, load=load, gravity=gravity, targets=targets, duration=duration)
+        mv = run(p, load=load, gravity=gravity, targets=targets, duration=duration, delay3=delay3)
     else:
         mv = reference_run(p, load=load, gravity=gravity, targets=targets, duration=duration, record_every=5,
-                           **(listing or {}))
+                           delay3=delay3, **(listing or {}))
     m = metrics(mv)
     over = max(m["overshoot"]) > OVERSHOOT_CRITERION_RAD
     if kind == "carry":
@@ -434,11 +434,12 @@ def _fails(args) -> bool:
 def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=None, lo: float = 0.0,
                   hi: float = 0.4, tol: float = 0.002, probes: int = 2, engine: str = "mujoco",
                   kind: str = "overshoot", duration: float | None = None, listing: dict | None = None,
-                  pool=None) -> dict:
+                  delay3: float = 0.0, pool=None) -> dict:
     """k-section for the load where the run first fails the criterion (``kind``: "overshoot" or "carry").
 
-    ``probes`` loads are tried per round, in parallel processes; returns ``{"critical_load",
-    "bracket", "criterion", "evaluations", "wall_time_s"}``.
+    ``probes`` loads are tried per round, in parallel processes; ``delay3`` delays JOINT3's step
+    command in every probe (ch. IX, Figs 9.49-9.50).  Returns ``{"critical_load", "bracket",
+    "criterion", "evaluations", "wall_time_s"}``.
     """
     if kind not in ("overshoot", "carry"):
         raise ParameterError("kind", kind, "'overshoot' or 'carry'")
@@ -449,7 +450,8 @@ def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=Non
     own = pool is None and probes > 1
     if own:
         pool = ProcessPoolExecutor(probes)
-    mk = lambda x: (p, float(x), gravity, targets, duration, engine, kind, listing)  # noqa: E731
+    delay3 = check_finite_number("delay3", delay3, lo=0.0, hi=5.0)
+    mk = lambda x: (p, float(x), gravity, targets, duration, engine, kind, listing, delay3)  # noqa: E731
     try:
         res = threshold_search(_fails, mk, lo=lo, hi=hi, tol=tol, probes=probes, pool=pool if probes > 1 else None)
     finally:
@@ -1166,8 +1168,9 @@ UNITS = {"move_time_s": "s", "settle_time_s": "s", "arrive_time_s": "s", "oversh
          "joint2_reverse_position_s": "s", "joint2_min_position": "rad", "load": "oz·s²/in", "delay3": "s"}
 
 
-def _add_common(parser) -> None:
-    parser.add_argument("--load", type=float, default=0.0, help="payload at the end of link 3 [oz·s²/in] (LOAD)")
+def _add_common(parser, *, with_load: bool = True) -> None:
+    if with_load:  # critical-load searches the load: no --load there
+        parser.add_argument("--load", type=float, default=0.0, help="payload at the end of link 3 [oz·s²/in] (LOAD)")
     parser.add_argument("--gravity", action="store_true", help="include gravity (App. J-K)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable")
@@ -1186,7 +1189,7 @@ def add_run_arguments(parser) -> None:
 
 def _resolve(args):
     (p,) = apply_set_arguments(args.set, param_set(args.params))
-    load = check_finite_number("--load", args.load, lo=0.0, hi=LOAD_MAX)
+    load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     delay3 = check_finite_number("--delay3", args.delay3, lo=0.0, hi=5.0)
     targets = parse_vector("--step", args.step, 3, lo=-3.0, hi=3.0, unit="rad")
     return p, load, delay3, targets
@@ -1225,7 +1228,7 @@ def summarize(out: dict) -> str:
 
 
 def add_critical_load_arguments(parser) -> None:
-    _add_common(parser)
+    _add_common(parser, with_load=False)
     parser.add_argument("--probes", type=int, default=2, help="parallel probes per k-section round (processes)")
     parser.add_argument("--criterion", default=None, help="overshoot (default) | carry (default with --gravity)")
 
@@ -1235,9 +1238,12 @@ def critical_load_cli(args) -> dict:
     if args.probes < 1 or args.probes > 64:
         raise ParameterError("--probes", args.probes, "an integer in [1, 64]")
     kind = args.criterion or ("carry" if args.gravity else "overshoot")
+    if kind not in ("overshoot", "carry"):
+        raise ParameterError("--criterion", kind, "overshoot or carry")
     engine = "reference" if (p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5) else "mujoco"
-    res = critical_load(p, gravity=args.gravity, targets=targets, probes=args.probes, kind=kind, engine=engine)
-    res["params"] = p.name
+    res = critical_load(p, gravity=args.gravity, targets=targets, probes=args.probes, kind=kind, engine=engine,
+                        delay3=delay3)
+    res.update(params=p.name, delay3=delay3)
     return res
 
 
