@@ -118,6 +118,27 @@ def test_tp_through_matmul_with_m2_fits_the_2115kg_row_but_moves_the_no_load_row
         assert split0["a"] + split0["b"] * kp - pub == pytest.approx(shift0, abs=2e-3)
 
 
+
+def test_printed_payload_xil_is_a_5_125_in_square_5_8_in_steel_plate():
+    """E002-09: FORM's XIL for the 2.1151 kg load are the second moments of one steel plate, 5.125 in square
+    and 5/8 in thick, one face at the tip: m·h²/12 and m·t²/3 to the printed digits, m·t/2 within
+    2e-4 (0.003 mm of thickness); at the program's density XMU the plate weighs 2.1147 kg (printed 2.1151).
+    The 4.233 kg load (2.0013 × 2.1151) is then two such plates."""
+    c = erls.ProgramConstants()
+    mx, ixx, iyy = erls.plate_payload_moments(c.ML_ref)
+    assert iyy == pytest.approx(c.Iyy_ref, abs=5e-10)      # printed 2.986791D-3: half its last digit
+    assert ixx == pytest.approx(c.Ixx_ref, abs=5e-10)      # printed 1.77679D-4
+    assert mx == pytest.approx(c.MX_ref, rel=2e-4)
+    plate_mass = c.rho * erls.PLATE_SIDE_M ** 2 * erls.PLATE_THICKNESS_M
+    assert plate_mass == pytest.approx(c.ML_ref, rel=3e-4)
+    # a stack whose thickness grows with the mass: at the printed load it is the printed XIL itself
+    m = erls.ErlsModel(c.ML_ref, load_inertia="plates")
+    assert (m.MX, m.Ixx, m.Iyy) == pytest.approx((c.MX_ref, c.Ixx_ref, c.Iyy_ref), rel=2e-4)
+    two = erls.ErlsModel(4.233, load_inertia="plates")
+    s = 4.233 / c.ML_ref
+    assert two.MX == pytest.approx(c.MX_ref * s * s, rel=2e-4)       # CG at the stack's mid-thickness
+    assert two.Iyy == pytest.approx(c.Iyy_ref * s, rel=2e-6)
+
 def test_nosort_order_keeps_the_t0_algebra_and_the_no_load_row():
     """The App. B NOSORT order (stale copies) changes nothing at t = 0: under RK4 at DELT the no-load
     Table 5 row is still reproduced within the acceptance 0.1 %."""

@@ -53,6 +53,20 @@ import math
 import numpy as np
 
 G = 9.8066  # m/s², FORM: G(3,1) = -9.80660000000000
+INCH = 0.0254  # m
+# The printed run's payload XIL (FORM) is that of one steel plate, 5.125 in square and 5/8 in thick, bolted
+# with a face at the tip (E002-09): XIL(1,2) = m·t/2, XIL(2,2) = m·t²/3, XIL(3,3) = m·h²/12.
+PLATE_SIDE_M = 5.125 * INCH
+PLATE_THICKNESS_M = 0.625 * INCH
+
+
+def plate_payload_moments(mass_kg: float, side_m: float = PLATE_SIDE_M,
+                          thickness_m: float = PLATE_THICKNESS_M) -> tuple[float, float, float]:
+    """(M_x, I_xx, I_yy) of a square plate of uniform density with one face at the tip (x outward
+    along the arm, y transverse in the bending plane, moments about the tip): m·t/2, m·t²/3, m·h²/12,
+    the form of FORM's XIL (errata E002-09)."""
+    m, h, t = float(mass_kg), float(side_m), float(thickness_m)
+    return m * t / 2.0, m * t * t / 3.0, m * h * h / 12.0
 DIVERGED = 1e3  # |θ|, |V|, |θ̇|, |V̇| beyond this (rad, m, rad/s, m/s): the run has diverged
 
 # 4-point Gauss-Legendre nodes/weights exactly as printed in IMSL DQG4 (App. B)
@@ -163,7 +177,9 @@ class ErlsModel:
         quadrature: ``"dqg4"`` (as run) or ``"exact"`` (scipy quad).
         unit_length_arm: True (as run): rigid-arm moments with L = 1 (E002-03).
         load_inertia: ``"scaled"``: XIL of the printed 2.1151 kg run scaled by M_L/2.1151 (the
-            program lists only that run's values); ``"point"``: a point mass at the tip.
+            program lists only that run's values); ``"point"``: a point mass at the tip;
+            ``"plates"``: a stack of the printed run's steel plate (:func:`plate_payload_moments`),
+            its thickness in proportion to M_L (4.233 kg: two plates, E002-09).
         zeta: small-motion damping ratio; the program adds c·V̇ with c = 2ζω, ω = 2π·2 Hz (ch. IV.E).
         consistent_inverse: REC with sqrt|P_s − P_L| instead of the program's sqrt|P_s − P_Lr|.
         h41_ocr: the load's gravity row H41 as the OCR of FORM reads it, [M_L, 0, M_x] (M_x in the
@@ -209,8 +225,10 @@ class ErlsModel:
             self.MX, self.Ixx, self.Iyy = c.MX_ref * s, c.Ixx_ref * s, c.Iyy_ref * s
         elif load_inertia == "point":
             self.MX = self.Ixx = self.Iyy = 0.0
+        elif load_inertia == "plates":
+            self.MX, self.Ixx, self.Iyy = plate_payload_moments(self.load, thickness_m=PLATE_THICKNESS_M * s)
         else:
-            raise ValueError(f"load_inertia must be 'scaled' or 'point', not {load_inertia!r}")
+            raise ValueError(f"load_inertia must be 'scaled', 'point' or 'plates', not {load_inertia!r}")
         self.K0 = c.EI * self.I_k
         self.Mnn = rA * self.I_psi2 + self.load
         self.Mqn = rA * self.I_xipsi + self.load * L + self.MX

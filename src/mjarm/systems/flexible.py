@@ -118,7 +118,9 @@ def hydraulic_params(p: ParamSet = PROGRAM) -> HydraulicParams:
 
 
 def tip_inertia(load_kg: float, p: ParamSet = PROGRAM) -> float:
-    """Rotary inertia of the payload about its centre [kg·m²]: XIL(2,2)+XIL(3,3) scaled by M_L/2.1151."""
+    """Rotary inertia of the payload about the tip [kg·m²]: XIL(2,2)+XIL(3,3) (the printed run's steel
+    plate, m·t²/3 + m·h²/12, E002-09) scaled by M_L/2.1151.  The physical arm puts the payload's centre,
+    and this inertia, at the tip (the plate's first moment, 7.9 mm of offset, neglected)."""
     return (p.si("IXX") + p.si("IYY")) * load_kg / p.si("ML")
 
 
@@ -1380,6 +1382,9 @@ def table5_hypotheses_4233() -> list[dict]:
             erls.ErlsModel(4.233, quadrature="exact"), kv=kv, kp=kp, input=i, method="rk4", on_diverge="truncate")),
         ("K22", "E002-08 H11+H3: XLMF's TP through MATMUL with M = 2, H41 as the OCR reads it", lambda kv, kp, i: sim(
             _TPMatmulM2Model(4.233, h41_ocr=True), kv=kv, kp=kp, input=i, method="rk4", on_diverge="truncate")),
+        ("K23", "payload two stacked plates of the printed run's 5.125 in × 5/8 in steel plate (XIL from the "
+                "plate's geometry, not scaled)", lambda kv, kp, i: sim(
+            erls.ErlsModel(4.233, load_inertia="plates"), kv=kv, kp=kp, input=i, method="rk4", on_diverge="truncate")),
     ]
     published = list(TABLE5[4.233]) + [TABLE6["planned"]]
     cases = [(kv, kp, "step") for kv, kp in GAINS] + [(8.0, 16.0, "planned")]
