@@ -139,12 +139,15 @@ def test_critical_load_cli_passes_delay3_to_every_probe_and_has_no_load_option(m
 
     monkeypatch.setattr(R, "run", spy)
     ns = argparse.Namespace(gravity=False, set=[], params="published", json=True, step=None, delay3=0.15,
-                            probes=1, criterion=None)
+                            probes=1, criterion=None, joints="1,2,3")
     out = R.critical_load_cli(ns)
     assert out["delay3"] == 0.15 and seen and set(seen) == {0.15}
     assert out["evaluations"] == len(seen)
     with pytest.raises(ParameterError, match="--criterion"):
         R.critical_load_cli(argparse.Namespace(**{**vars(ns), "criterion": "settle"}))
+    for bad in ("0", "4", "1,x", ""):
+        with pytest.raises(ParameterError, match="--joints"):
+            R.critical_load_cli(argparse.Namespace(**{**vars(ns), "joints": bad}))
     with pytest.raises(SystemExit) as ex:
         cli.main(["critical-load", "revolute", "--load", "0.1"])
     assert ex.value.code == 2

@@ -287,3 +287,30 @@ def test_load_weight_in_g3_only_changes_g2_alone():
     np.testing.assert_allclose(c3["G3"], cb["G3"], rtol=1e-12, atol=1e-9)
     for key in ("D11", "D22", "D23", "D32", "D33"):
         np.testing.assert_array_equal(c3[key], cb[key])
+
+
+def _joint1_overshoot(p, load, gravity, engine):
+    dur = 1.0 if gravity else R.DURATION
+    run = R.reference_run if engine == "reference" else R.run
+    kw = {"record_every": 5} if engine == "reference" else {}
+    m = R.metrics(run(p, load=load, gravity=gravity, duration=dur, **kw))
+    return m["overshoot"], m["settle_time_s"]
+
+
+def test_printed_listing_with_the_texts_joint1_criterion_brackets_every_published_load():
+    """E000-V12: the listing as printed (SIN(CR3), lagged coupling; reference replay), with the payload's
+    weight left out of G2, G3 as its G2 = (M2+M3)*G*D2*... writes it, and the text's criterion (JOINT1's
+    overshoot), has JOINT1 within 1e-3 rad at 0.95× and beyond it at 1.05× of the published nominal
+    critical load 0.157 and of the gravity maximum 0.195.  By any joint's overshoot it would fail below
+    0.157 already (JOINT2's, 1.3e-3 rad there).  The text's cos θ3 form (MuJoCo) still holds JOINT1 at
+    1.05 × 0.195 — its maximum is 0.2099 (+7.6 %)."""
+    crit = R.OVERSHOOT_CRITERION_RAD
+    for p, published, gravity in ((R.AS_RUN, 0.157, False), (R.AS_RUN.replace(load_gravity=0), 0.195, True)):
+        below, settle = _joint1_overshoot(p, 0.95 * published, gravity, "reference")
+        above, _ = _joint1_overshoot(p, 1.05 * published, gravity, "reference")
+        assert below[0] <= crit < above[0], (published, below, above)
+        assert np.all(np.isfinite(settle)) and max(settle) < 1.0 - 0.02      # it carries the load (kind "carry")
+    at_published, _ = _joint1_overshoot(R.AS_RUN, 0.157, False, "reference")
+    assert at_published[1] > crit >= at_published[0]                          # JOINT2 first, by the any-joint rule
+    text_form, _ = _joint1_overshoot(R.PUBLISHED.replace(load_gravity=0), 1.05 * 0.195, True, "mujoco")
+    assert max(text_form) <= crit

@@ -418,14 +418,14 @@ CRITERION_CARRY = (f"maximum load = the largest payload for which every joint se
 
 
 def _fails(args) -> bool:
-    p, load, gravity, targets, duration, engine, kind, listing, delay3 = args
+    p, load, gravity, targets, duration, engine, kind, listing, delay3, joints = args
     if engine == "mujoco":
         mv = run(p, load=load, gravity=gravity, targets=targets, duration=duration, delay3=delay3)
     else:
         mv = reference_run(p, load=load, gravity=gravity, targets=targets, duration=duration, record_every=5,
                            delay3=delay3, **(listing or {}))
     m = metrics(mv)
-    over = max(m["overshoot"]) > OVERSHOOT_CRITERION_RAD
+    over = max(m["overshoot"][j] for j in joints) > OVERSHOOT_CRITERION_RAD
     if kind == "carry":
         return over or not np.all(np.isfinite(m["settle_time_s"])) or max(m["settle_time_s"]) > duration - 0.02
     return over
@@ -434,12 +434,14 @@ def _fails(args) -> bool:
 def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=None, lo: float = 0.0,
                   hi: float = 0.4, tol: float = 0.002, probes: int = 2, engine: str = "mujoco",
                   kind: str = "overshoot", duration: float | None = None, listing: dict | None = None,
-                  delay3: float = 0.0, pool=None) -> dict:
+                  delay3: float = 0.0, joints=(0, 1, 2), pool=None) -> dict:
     """k-section for the load where the run first fails the criterion (``kind``: "overshoot" or "carry").
 
     ``probes`` loads are tried per round, in parallel processes; ``delay3`` delays JOINT3's step
-    command in every probe (ch. IX, Figs 9.49-9.50).  Returns ``{"critical_load", "bracket",
-    "criterion", "evaluations", "wall_time_s"}``.
+    command in every probe (ch. IX, Figs 9.49-9.50).  ``joints``: whose overshoot counts (0-based; the
+    default any joint; ``(0,)`` is the text's own criterion, JOINT1 "catches the commanded curve just
+    at the commanded position", errata E000-V12).  Returns ``{"critical_load", "bracket", "criterion",
+    "evaluations", "wall_time_s"}``.
     """
     if kind not in ("overshoot", "carry"):
         raise ParameterError("kind", kind, "'overshoot' or 'carry'")
@@ -451,13 +453,18 @@ def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=Non
     if own:
         pool = ProcessPoolExecutor(probes)
     delay3 = check_finite_number("delay3", delay3, lo=0.0, hi=5.0)
-    mk = lambda x: (p, float(x), gravity, targets, duration, engine, kind, listing, delay3)  # noqa: E731
+    joints = tuple(sorted(set(int(j) for j in joints)))
+    if not joints or any(j not in (0, 1, 2) for j in joints):
+        raise ParameterError("joints", joints, "a non-empty subset of (0, 1, 2) (waist, shoulder, elbow)")
+    mk = lambda x: (p, float(x), gravity, targets, duration, engine, kind, listing, delay3, joints)  # noqa: E731
     try:
         res = threshold_search(_fails, mk, lo=lo, hi=hi, tol=tol, probes=probes, pool=pool if probes > 1 else None)
     finally:
         if own:
             pool.shutdown()
     crit = CRITERION if kind == "overshoot" else CRITERION_CARRY
+    if joints != (0, 1, 2):
+        crit += f" — overshoot counted on {', '.join(JOINTS[j] for j in joints)} only"
     if not res["failed_at_hi"]:
         return {"critical_load": None, "criterion": crit, "evaluations": res["evaluations"],
                 "wall_time_s": time.perf_counter() - t0, "note": f"no failure up to {hi}"}
@@ -709,8 +716,8 @@ def exp_loads(ctx: ExperimentContext) -> ExperimentResult:
 
 
 def _crit_cmp(res, cid, fig, label, source_value, p, *, gravity=False, kind="overshoot", targets=None, pool=None,
-              errata=None, note=""):
-    cr = critical_load(p, gravity=gravity, kind=kind, targets=targets, pool=pool)
+              errata=None, note="", engine="mujoco", joints=(0, 1, 2)):
+    cr = critical_load(p, gravity=gravity, kind=kind, targets=targets, pool=pool, engine=engine, joints=joints)
     res.metrics[f"critical_load.{cid}"] = cr
     return _cmp(res, f"critical_load.{cid}", fig, label, "oz·s²/in", source_value, cr["critical_load"], rtol=0.05,
                 errata=errata, note=(note + " " + cr["criterion"]).strip())
@@ -721,20 +728,26 @@ def _crit_cmp(res, cid, fig, label, source_value, p, *, gravity=False, kind="ove
 def exp_critical_loads(ctx: ExperimentContext) -> ExperimentResult:
     t0 = time.perf_counter()
     res = _result("critical_loads", "Critical loads (no gravity)", "ch. IX.B.1.a and IX.B.1.c")
-    cases = [("nominal", "Fig. 9.10", 0.157, PUBLISHED),
-             ("R-10_L+10", "Figs 9.28-9.31", 0.185, PUBLISHED.scaled(label="R-10%,L+10%", R=0.9, L=1.1)),
-             ("R-10_L+10_KtKv+10", "Figs 9.32-9.35", 0.215,
-              PUBLISHED.scaled(label="R-10%,L+10%,Kt,Kv+10%", R=0.9, L=1.1, Kt=1.1, Kv=1.1)),
-             ("R-10_L+10_KtKv-10", "Figs 9.36-9.39", 0.160,
-              PUBLISHED.scaled(label="R-10%,L+10%,Kt,Kv-10%", R=0.9, L=1.1, Kt=0.9, Kv=0.9))]
+    robust = [("nominal", "Fig. 9.10", 0.157, None, {}),
+              ("R-10_L+10", "Figs 9.28-9.31", 0.185, "R-10%,L+10%", dict(R=0.9, L=1.1)),
+              ("R-10_L+10_KtKv+10", "Figs 9.32-9.35", 0.215, "R-10%,L+10%,Kt,Kv+10%", dict(R=0.9, L=1.1, Kt=1.1, Kv=1.1)),
+              ("R-10_L+10_KtKv-10", "Figs 9.36-9.39", 0.160, "R-10%,L+10%,Kt,Kv-10%", dict(R=0.9, L=1.1, Kt=0.9, Kv=0.9))]
+    cases = [(cid, fig, sv, PUBLISHED.scaled(label=lab, **f) if f else PUBLISHED) for cid, fig, sv, lab, f in robust]
     with ProcessPoolExecutor(2) as pool:
         for cid, fig, sv, p in cases:
             _crit_cmp(res, cid, fig, f"critical load ({p.name})", sv, p, pool=pool, errata="E000-V04")
         # which listing form reproduces 0.157: the printed listing (SIN, lagged), by the reference
         sin = critical_load(AS_RUN, engine="reference", pool=pool)
+        # ... and with the text's own criterion, JOINT1's onset of overshoot (E000-V12)
+        for cid, fig, sv, lab, f in robust:
+            pa = AS_RUN.scaled(label=f"as-run, {lab}", **f) if f else AS_RUN
+            _crit_cmp(res, f"listing_as_printed.joint1.{cid}", fig,
+                      f"critical load, listing as printed (SIN(CR3)), JOINT1's overshoot ({pa.name})", sv, pa,
+                      pool=pool, engine="reference", joints=(0,),
+                      note="reference replay (the printed listing is not a mechanical arm); E000-V12.")
     res.metrics["critical_load.listing_as_printed"] = sin
     res.notes.append(f"listing as printed (SIN(CR3), lagged coupling; reference replay): critical load "
-                     f"{sin['critical_load']} (thesis 0.157; E000-V02)")
+                     f"{sin['critical_load']} by any joint's overshoot (JOINT2's; thesis 0.157; E000-V02, V12)")
     if ctx.plots:
         for cid, fig, sv, p in cases[1:]:
             for ld in (round(sv - 0.005, 3), round(sv + 0.005, 3)):
@@ -825,11 +838,15 @@ def exp_gravity(ctx: ExperimentContext) -> ExperimentResult:
         _crit_cmp(res, "gravity_max", "Figs 9.46-9.48", "maximum load with gravity (payload weight acting)", 0.195,
                   PUBLISHED, gravity=True, kind="carry", pool=pool, errata="E000-V01",
                   note=f"static holding limit at θ = 0: {holding_limit_load(PUBLISHED):.4f}.")
-        # no errata id: E000-V01 explains why the weight is omitted here, not the residual deviation
         _crit_cmp(res, "gravity_max_noweight", "Figs 9.46-9.48", "maximum load with gravity (payload weight omitted)",
-                  0.195, p0, gravity=True, kind="carry", pool=pool,
-                  note="E000-V01: the weight omitted as the listings' G2, G3 use M3, not M3 + LOAD; the residual "
-                       "deviation is not explained (a stronger gravity torque raises it).")
+                  0.195, p0, gravity=True, kind="carry", pool=pool, errata="E000-V12",
+                  note="E000-V01: the weight omitted as the listings' G2, G3 use M3, not M3 + LOAD; the text's cos θ3 "
+                       "form misses 0.195, the listing as printed gives it (E000-V12).")
+        _crit_cmp(res, "gravity_max_listing_as_printed", "Figs 9.46-9.48",
+                  "maximum load with gravity, listing as printed (SIN(CR3); weight omitted; JOINT1's overshoot)", 0.195,
+                  AS_RUN.replace(label="as-run, payload weight omitted", load_gravity=0), gravity=True, kind="carry",
+                  pool=pool, engine="reference", joints=(0,),
+                  note="reference replay (the printed listing is not a mechanical arm); E000-V12.")
     res.runtime_s = time.perf_counter() - t0
     return res
 
@@ -1231,6 +1248,8 @@ def add_critical_load_arguments(parser) -> None:
     _add_common(parser, with_load=False)
     parser.add_argument("--probes", type=int, default=2, help="parallel probes per k-section round (processes)")
     parser.add_argument("--criterion", default=None, help="overshoot (default) | carry (default with --gravity)")
+    parser.add_argument("--joints", default="1,2,3", metavar="J[,J...]",
+                        help="joints whose overshoot counts, JOINT1-3 (default 1,2,3; the text's criterion is 1)")
 
 
 def critical_load_cli(args) -> dict:
@@ -1240,10 +1259,16 @@ def critical_load_cli(args) -> dict:
     kind = args.criterion or ("carry" if args.gravity else "overshoot")
     if kind not in ("overshoot", "carry"):
         raise ParameterError("--criterion", kind, "overshoot or carry")
+    try:
+        joints = tuple(sorted({int(x) - 1 for x in str(args.joints).split(",")}))
+    except ValueError:
+        raise ParameterError("--joints", args.joints, "comma-separated joint numbers 1, 2, 3") from None
+    if not joints or any(j not in (0, 1, 2) for j in joints):
+        raise ParameterError("--joints", args.joints, "comma-separated joint numbers 1, 2, 3")
     engine = "reference" if (p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5) else "mujoco"
     res = critical_load(p, gravity=args.gravity, targets=targets, probes=args.probes, kind=kind, engine=engine,
-                        delay3=delay3)
-    res.update(params=p.name, delay3=delay3)
+                        delay3=delay3, joints=joints)
+    res.update(params=p.name, delay3=delay3, joints=[j + 1 for j in joints])
     return res
 
 
