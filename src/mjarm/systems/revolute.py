@@ -709,10 +709,20 @@ def exp_loads(ctx: ExperimentContext) -> ExperimentResult:
          [-1.0, OVERSHOOT_CRITERION_RAD], max(ms[0.157]["overshoot"]))
     _cmp(res, "loads.joint2_overshoot_at_0.2", "Figs 9.13-9.15", "JOINT2 overshoot at load 0.2 ('JOINT2 starts overshooting too')",
          "rad", [OVERSHOOT_CRITERION_RAD, 1.0], ms[0.2]["overshoot"][1],
-         note="ours exceeds 1e-3 rad from 0.225 = JOINT2's end-pose deceleration limit 0.223 (closed form); the "
-              "printed SIN(CR3) gives 0.180; see E000-V06, V11 (open)")
+         errata="E000-V12",
+         note="text form: ours exceeds 1e-3 rad from 0.225 = JOINT2's end-pose deceleration limit 0.223 (closed form, "
+              "E000-V06); the listing as printed gives it (E000-V11, V12)")
+    sin02 = metrics(reference_run(AS_RUN, load=0.2))
+    res.metrics["listing_as_printed.load_0.2"] = {k: sin02[k] for k in ("overshoot", "settle_time_s", "move_time_s")}
+    _cmp(res, "loads.listing_as_printed.joint2_overshoot_at_0.2", "Figs 9.13-9.15",
+         "JOINT2 overshoot at load 0.2, listing as printed (SIN(CR3))", "rad", [OVERSHOOT_CRITERION_RAD, 1.0],
+         sin02["overshoot"][1], note=f"{_PRINTED_NOTE}; JOINT1 {sin02['overshoot'][0]:.2e} rad")
     res.runtime_s = time.perf_counter() - t0
     return res
+
+
+_PRINTED_NOTE = "reference replay (the printed listing is not a mechanical arm); the thesis' overshoot and load-limit " \
+                "statements are this program's (E000-V12)"
 
 
 def _crit_cmp(res, cid, fig, label, source_value, p, *, gravity=False, kind="overshoot", targets=None, pool=None,
@@ -798,7 +808,13 @@ def exp_disturbance(ctx: ExperimentContext) -> ExperimentResult:
     _cmp(res, "disturbance.270ms.joint1_overshoots", "Figs 9.18-9.19", "JOINT1 overshoot after the 270 ms disturbance",
          "rad", [OVERSHOOT_CRITERION_RAD, 10.0], os270[0])
     _cmp(res, "disturbance.270ms.joint2_overshoots", "Figs 9.18-9.19", "JOINT2 overshoot after the 270 ms disturbance",
-         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], os270[1], note="the printed SIN(CR3) listing overshoots here (replay); see E000-V08, V11 (open)")
+         "rad", [OVERSHOOT_CRITERION_RAD, 10.0], os270[1], errata="E000-V12",
+         note="text form (E000-V08); the listing as printed overshoots here (E000-V11, V12)")
+    sin270 = metrics(reference_run(AS_RUN, disturbance={"t0": 0.270}, duration=0.8))
+    _cmp(res, "disturbance.270ms.listing_as_printed.joint2_overshoots", "Figs 9.18-9.19",
+         "JOINT2 overshoot after the 270 ms disturbance, listing as printed (SIN(CR3))", "rad",
+         [OVERSHOOT_CRITERION_RAD, 10.0], sin270["overshoot"][1],
+         note=f"{_PRINTED_NOTE}; JOINT1 {sin270['overshoot'][0]:.2e} rad")
     os370 = res.metrics["disturbance_370ms"]["overshoot"]
     _cmp(res, "disturbance.370ms.all_overshoot", "Figs 9.20-9.21", "smallest overshoot over joints, 370 ms disturbance",
          "rad", [OVERSHOOT_CRITERION_RAD, 10.0], min(os370))
@@ -858,22 +874,43 @@ def exp_moves23(ctx: ExperimentContext) -> ExperimentResult:
     res = _result("moves_2_3", "Moves #2 and #3 with gravity", "Figs 9.51-9.58, ch. IX.B.2.a")
     moves = {"move2": ([1.0, -1.0, -1.0], (0.055, 0.065), "Figs 9.51-9.54", 2),
              "move3": ([1.0, -1.0, 1.0], (0.06, 0.07), "Figs 9.55-9.58", 1)}
+    # the listing as printed, the payload's weight omitted as its G2, G3 write them (E000-V12)
+    pa = AS_RUN.replace(label="as-run, payload weight omitted", load_gravity=0)
+
+    def first_over(p, cr, engine, tg, loads):
+        ld = round(cr["bracket"][1] + 0.005, 4) if cr["critical_load"] is not None else loads[1]
+        runner = run if engine == "mujoco" else reference_run
+        return ld, metrics(runner(p, gravity=True, load=ld, targets=tg, duration=0.8))["overshoot"]
+
     with ProcessPoolExecutor(2) as pool:
         for name, (tg, loads, f, joint) in moves.items():
             for ld in loads:
                 _case(ctx, res, f"{name}_load_{ld:g}", f"{name}, load {ld:g} (gravity)", f, gravity=True, load=ld,
                       targets=tg, duration=0.8, reference=False)
             cr = critical_load(PUBLISHED, gravity=True, targets=tg, pool=pool, duration=0.8)
+            cs = critical_load(pa, gravity=True, targets=tg, pool=pool, duration=0.8, engine="reference")
             res.metrics[f"critical_load.{name}"] = cr
+            res.metrics[f"critical_load.{name}.listing_as_printed"] = cs
+            ld_over, os_ = first_over(PUBLISHED, cr, "mujoco", tg, loads)
+            ls_over, os_s = first_over(pa, cs, "reference", tg, loads)
+            # the text form's deviation is explained where the printed listing reproduces the statement
+            printed_load_ok = cs["critical_load"] is not None and loads[0] <= cs["critical_load"] <= loads[1]
+            printed_joint_ok = int(np.argmax(os_s)) == joint
             _cmp(res, f"{name}.critical_load", f, f"load at which {name} starts overshooting", "oz·s²/in",
-                 list(loads), cr["critical_load"], note="see E000-V09. " + cr["criterion"])
-            ld_over = round(cr["bracket"][1] + 0.005, 4) if cr["critical_load"] is not None else loads[1]
-            mv = run(PUBLISHED, gravity=True, load=ld_over, targets=tg, duration=0.8)
-            os_ = metrics(mv)["overshoot"]
+                 list(loads), cr["critical_load"], errata="E000-V12" if printed_load_ok else None,
+                 note="text form; see E000-V09. " + cr["criterion"])
             _cmp(res, f"{name}.overshooting_joint", f, f"the joint that overshoots first (ours at load {ld_over}) "
                  f"(thesis: JOINT{joint + 1})", "joint index", joint + 1, int(np.argmax(os_)) + 1, atol=0,
-                 note=f"overshoot per joint {np.round(os_, 4).tolist()} rad; JOINT2 and JOINT3 reach their uncoupled "
-                      f"deceleration limits at ~0.06 (closed form); see E000-V09, V11")
+                 errata="E000-V12" if printed_joint_ok else None,
+                 note=f"text form; overshoot per joint {np.round(os_, 4).tolist()} rad; JOINT2 and JOINT3 reach their "
+                      f"uncoupled deceleration limits at ~0.06 (closed form); see E000-V09, V11")
+            _cmp(res, f"{name}.listing_as_printed.critical_load", f,
+                 f"load at which {name} starts overshooting, listing as printed (SIN(CR3), weight omitted)",
+                 "oz·s²/in", list(loads), cs["critical_load"], note=f"{_PRINTED_NOTE}. " + cs["criterion"])
+            _cmp(res, f"{name}.listing_as_printed.overshooting_joint", f,
+                 f"the joint that overshoots first, listing as printed (at load {ls_over}) (thesis: JOINT{joint + 1})",
+                 "joint index", joint + 1, int(np.argmax(os_s)) + 1, atol=0,
+                 note=f"{_PRINTED_NOTE}; overshoot per joint {np.round(os_s, 4).tolist()} rad")
     res.runtime_s = time.perf_counter() - t0
     return res
 
