@@ -45,6 +45,24 @@ def test_critical_loads_within_5_percent(label, scale, thesis):
     assert int(np.argmax(m["overshoot"])) == 0
 
 
+@pytest.mark.parametrize("label,scale,gravity,thesis", [
+    ("nominal", {}, False, 0.157),
+    ("R-10,L+10", dict(R=0.9, L=1.1), False, 0.185),
+    ("R-10,L+10,Kt,Kv+10", dict(R=0.9, L=1.1, Kt=1.1, Kv=1.1), False, 0.215),
+    ("R-10,L+10,Kt,Kv-10", dict(R=0.9, L=1.1, Kt=0.9, Kv=0.9), False, 0.160),
+    ("gravity, weight omitted", {}, True, 0.195)])
+def test_printed_listing_load_limits_by_joint1_within_2_percent(label, scale, gravity, thesis):
+    """E000-V12: the listing as printed (reference replay), judged by JOINT1's overshoot as the text does,
+    gives every published load limit within 2 % (ours: +1.1, +0.1, −1.6, −1.7, +0.1 %).  Fast (the replay,
+    11 probes of ~0.2 s), so not marked slow."""
+    p = R.AS_RUN.scaled(**scale) if scale else R.AS_RUN
+    if gravity:
+        p = p.replace(load_gravity=0)
+    cr = R.critical_load(p, gravity=gravity, kind="carry" if gravity else "overshoot", engine="reference",
+                         joints=(0,), probes=2)
+    assert cr["critical_load"] == pytest.approx(thesis, rel=0.02)
+
+
 @pytest.mark.slow
 def test_gravity_maximum_load_with_the_payload_weight_is_the_holding_limit():
     """E000-V01: with the weight acting the arm cannot carry more than Kt·Vsat/R allows at θ = 0."""

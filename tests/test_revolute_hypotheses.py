@@ -314,3 +314,14 @@ def test_printed_listing_with_the_texts_joint1_criterion_brackets_every_publishe
     assert at_published[1] > crit >= at_published[0]                          # JOINT2 first, by the any-joint rule
     text_form, _ = _joint1_overshoot(R.PUBLISHED.replace(load_gravity=0), 1.05 * 0.195, True, "mujoco")
     assert max(text_form) <= crit
+
+
+def test_printed_listing_move2_starts_overshooting_in_joint3_inside_the_theses_bracket():
+    """E000-V09/V12: move #2 (+1, −1, −1) with gravity, the listing as printed with the payload's weight omitted:
+    no joint beyond 1e-3 rad at the thesis' 0.055, JOINT3 beyond it (and first) at 0.065."""
+    p = R.AS_RUN.replace(load_gravity=0)
+    kw = dict(gravity=True, targets=[1.0, -1.0, -1.0], duration=0.8)
+    lo = R.metrics(R.reference_run(p, load=0.055, **kw))["overshoot"]
+    hi = R.metrics(R.reference_run(p, load=0.065, **kw))["overshoot"]
+    assert max(lo) <= R.OVERSHOOT_CRITERION_RAD
+    assert hi[2] > R.OVERSHOOT_CRITERION_RAD and int(np.argmax(hi)) == 2
