@@ -59,7 +59,8 @@ def measure(steps: int = 20000) -> dict:
             "wall_s_per_simulated_s": {"mujoco_controlled_10us": ctl_per_sim_s, "reference_rk4_50us": ref_per_sim_s},
             "reference_over_controlled_per_simulated_second": ref_per_sim_s / ctl_per_sim_s,
             "critical_load_bisection_s": {"1 process": t1 - t0, "2 probes in 2 processes": t2 - t1},
-            "critical_load": [crit["critical_load"], crit2["critical_load"]], "steps": steps}
+            "critical_load": [crit["critical_load"], crit2["critical_load"]],
+            "critical_load_bracket": [crit.get("bracket"), crit2.get("bracket")], "steps": steps}
 
 
 def main(*, steps: int = 20000, as_json: bool = False) -> int:
@@ -74,6 +75,8 @@ def main(*, steps: int = 20000, as_json: bool = False) -> int:
     print(f"per simulated second: MuJoCo {w['mujoco_controlled_10us']:.2f} s, reference {w['reference_rk4_50us']:.2f} s "
           f"(reference/MuJoCo {r['reference_over_controlled_per_simulated_second']:.2f})")
     c = r["critical_load_bisection_s"]
+    br = ["[" + ", ".join(f"{x:.4f}" for x in b) + "]" if b else "" for b in r["critical_load_bracket"]]
     print(f"critical-load bisection: {c['1 process']:.1f} s in 1 process, {c['2 probes in 2 processes']:.1f} s with 2 probes "
-          f"(result {r['critical_load'][0]} / {r['critical_load'][1]})")
+          f"(result {r['critical_load'][0]} {br[0]} / {r['critical_load'][1]} {br[1]}: the two searches' grids differ, "
+          f"each bracket holds the threshold)")
     return 0
