@@ -200,6 +200,54 @@ def test_tip_mass_limit_matches_the_spring_mass_estimate():
     assert w == pytest.approx(math.sqrt(3 * EI / L ** 3 / (M + 0.2357 * rhoA * L)), rel=1e-3)
 
 
+def _hermite_fe_cantilever(EI, rhoA, L, M, J, e, n_el=40):
+    """Test-local finite elements (cubic Hermite beam, consistent mass) of the clamped beam with a
+    rigid tip body: its mass matrix on (w, w') at the tip is [[M, M e], [M e, J + M e²]] (the centre
+    at w + e w').  Returns (K, Mass, f_gravity per g) on the free DOFs; shares no code with
+    flexible_beam."""
+    h = L / n_el
+    ke = EI / h ** 3 * np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                                 [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]])
+    me = rhoA * h / 420 * np.array([[156, 22 * h, 54, -13 * h], [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+                                    [54, 13 * h, 156, -22 * h], [-13 * h, -3 * h * h, -22 * h, 4 * h * h]])
+    fe = rhoA * h * np.array([0.5, h / 12, 0.5, -h / 12])
+    nd = 2 * (n_el + 1)
+    K, Ms, f = np.zeros((nd, nd)), np.zeros((nd, nd)), np.zeros(nd)
+    for i in range(n_el):
+        sl = slice(2 * i, 2 * i + 4)
+        K[sl, sl] += ke
+        Ms[sl, sl] += me
+        f[sl] += fe
+    Ms[-2:, -2:] += np.array([[M, M * e], [M * e, J + M * e * e]])
+    f[-2:] += np.array([M, M * e])
+    return K[2:, 2:], Ms[2:, 2:], f[2:]
+
+
+@pytest.mark.parametrize("M,J,e", [(2.115, 3.03e-3, 0.00794), (4.233, 6.07e-3, 0.00794), (10.0, 0.02, 0.1),
+                                   (0.5, 1e-4, -0.05)])
+def test_tip_body_offset_frequencies_and_deflection_match_finite_elements(M, J, e):
+    """The offset tip body's frequency equation and static deflection (flexible_beam) against 40 cubic
+    Hermite elements (error ~h⁴: < 1e-6 on f₁-f₃ here; tolerance 1e-5), including a large offset and
+    a negative one (centre inside the beam)."""
+    from scipy.linalg import eigh
+    EI, rhoA, L, g = 81.30, 4.8638, 0.9985, 9.80665
+    K, Ms, f = _hermite_fe_cantilever(EI, rhoA, L, M, J, e)
+    w_fe = np.sqrt(eigh(K, Ms, eigvals_only=True)[:3])
+    np.testing.assert_allclose(eb.clamped_tip_mass_frequencies(EI, rhoA, L, M, J, 3, e=e), w_fe, rtol=1e-5)
+    delta_fe = np.linalg.solve(K, g * f)[-2]
+    assert eb.static_tip_deflection(EI, rhoA, L, M, g, e=e) == pytest.approx(delta_fe, rel=1e-9)
+
+
+def test_the_offset_matters_at_the_issues_tolerance():
+    """Neglecting the payload plate's 7.9 mm offset moves f₂ of the 2.115 kg arm by more than 1 % (the
+    acceptance tolerance), so the model carries it (E002-09): with the offset f₁, f₂ fall 0.74 %, 1.31 %."""
+    beam = fx.Beam.from_params()
+    old = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, 2.115, fx.tip_inertia(2.115), 3)
+    new = fx.euler_bernoulli_frequencies(2.115, 3)
+    assert 1 - new[1] / old[1] > 0.01
+    assert fx.payload_offset() == pytest.approx(5 / 16 * 0.0254, abs=2e-6)   # half the 5/8 in plate
+
+
 # ---------------------------------------------------------------------------------------------
 # The physical MuJoCo arm
 # ---------------------------------------------------------------------------------------------
@@ -210,10 +258,11 @@ EB_RTOL = 0.01   # the issue's acceptance: first three frequencies and static de
 def test_physical_arm_matches_euler_bernoulli(load):
     beam = fx.Beam.from_params()
     m = fx.physical_model(load)
-    w_ref = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load, fx.tip_inertia(load), 3)
+    e, Jc = fx.payload_offset(), fx.payload_centroidal_inertia(load)
+    w_ref = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load, Jc, 3, e=e)
     np.testing.assert_allclose(fx.clamped_frequencies(m, 3), w_ref, rtol=EB_RTOL)
     assert fx.linear_static_deflection(m) == pytest.approx(
-        eb.static_tip_deflection(beam.EI, beam.rhoA, beam.L, load, fx.G_PHYS), rel=EB_RTOL)
+        eb.static_tip_deflection(beam.EI, beam.rhoA, beam.L, load, fx.G_PHYS, e=e), rel=EB_RTOL)
 
 
 def test_convergence_orders_hencky_two_naive_one():
@@ -228,8 +277,13 @@ def test_payload_spec_edit_reads_back():
     m = fx.physical_model(4.233)
     tip = m.body("tip").id
     assert m.body_mass[tip] == pytest.approx(4.233, rel=1e-12)
-    # about the hinge axis y; the XML stores the box size with 6 significant digits
-    assert m.body_inertia[tip][1] == pytest.approx(fx.tip_inertia(4.233), rel=1e-5)
+    # about the hinge axis y through the payload's centre, which sits e beyond the tip (XIL(1,2)/M_L);
+    # the XML stores the box size with 6 significant digits
+    assert m.body_inertia[tip][1] == pytest.approx(fx.payload_centroidal_inertia(4.233), rel=1e-5)
+    np.testing.assert_allclose(m.body_ipos[tip], [fx.payload_offset(), 0, 0], atol=1e-8)
+    # about the tip: the program's XIL(2,2) + XIL(3,3), scaled with the load
+    assert m.body_inertia[tip][1] + 4.233 * fx.payload_offset() ** 2 == pytest.approx(
+        (1.77679e-4 + 2.986791e-3) * 4.233 / 2.1151, rel=1e-5)
     assert m.body_mass[m.body("hub").id] == pytest.approx(9.00011451, rel=1e-6)   # 6 digits in the XML
     # rotor ½·m·r² about its axis; r is stored with 6 digits (r² to ≤ 2e-5)
     assert m.body_inertia[m.body("hub").id][2] == pytest.approx(2 * 0.02746713, rel=2e-5)

@@ -73,7 +73,7 @@
                                           <joint name="flex16" stiffness="1302.68" damping="1.80704" axis="0 -1 0"/>
                                           <geom name="seg16_geom" size="0.0156016 0.066675 0.0015875" pos="0.0156016 0 0" type="box" contype="0" conaffinity="0" mass="0.151766" material="steel"/>
                                           <body name="tip" pos="0.0312031 0 0">
-                                            <geom name="payload" size="0.047373 0.066675 0.047373" type="box" contype="0" conaffinity="0" mass="0" material="load"/>
+                                            <geom name="payload" size="0.00793601 0.0650882 0.0650882" pos="0.00793601 0 0" type="box" contype="0" conaffinity="0" mass="0" material="load"/>
                                             <site name="tip_site" size="0.01"/>
                                           </body>
                                         </body>

@@ -119,9 +119,35 @@ def hydraulic_params(p: ParamSet = PROGRAM) -> HydraulicParams:
 
 def tip_inertia(load_kg: float, p: ParamSet = PROGRAM) -> float:
     """Rotary inertia of the payload about the tip [kg·m²]: XIL(2,2)+XIL(3,3) (the printed run's steel
-    plate, m·t²/3 + m·h²/12, E002-09) scaled by M_L/2.1151.  The physical arm puts the payload's centre,
-    and this inertia, at the tip (the plate's first moment, 7.9 mm of offset, neglected)."""
+    plate, m·t²/3 + m·h²/12, E002-09) scaled by M_L/2.1151 (the program's as-run scaling)."""
     return (p.si("IXX") + p.si("IYY")) * load_kg / p.si("ML")
+
+
+def payload_offset(p: ParamSet = PROGRAM) -> float:
+    """Distance [m] of the payload's centre beyond the tip along the beam: XIL(1,2)/M_L (the plate's
+    first moment; 7.936 mm, half the 5/8 in plate thickness to 1.5e-6 m).  The as-run scaling of XIL
+    with the load keeps it the same for every payload."""
+    return p.si("MX") / p.si("ML")
+
+
+def payload_centroidal_inertia(load_kg: float, p: ParamSet = PROGRAM) -> float:
+    """Rotary inertia [kg·m²] of the payload about its own centre: the tip value minus M e²
+    (parallel axes)."""
+    return tip_inertia(load_kg, p) - load_kg * payload_offset(p) ** 2
+
+
+def euler_bernoulli_frequencies(load_kg: float, n: int = 3, beam: "Beam | None" = None) -> np.ndarray:
+    """The reference's first ``n`` clamped frequencies [rad/s] of the physical arm with its payload
+    (mass, centroidal inertia and offset of :func:`payload_offset`)."""
+    beam = beam or Beam.from_params()
+    return eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load_kg,
+                                           payload_centroidal_inertia(load_kg), n, e=payload_offset())
+
+
+def euler_bernoulli_static_deflection(load_kg: float, beam: "Beam | None" = None) -> float:
+    """The reference's linear static tip deflection [m, down] of the physical arm under gravity."""
+    beam = beam or Beam.from_params()
+    return eb.static_tip_deflection(beam.EI, beam.rhoA, beam.L, load_kg, G_PHYS, e=payload_offset())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,7 +172,10 @@ DEFAULT_N = 16
 DEFAULT_LAYOUT = "hencky"
 DEFAULT_ZETA_STRUCT = 0.01       # assumed structural damping ratio of the first clamped mode (steel)
 TIMESTEP = 2e-4
-PAYLOAD_SIDE = math.sqrt(6 * (PROGRAM.si("IXX") + PROGRAM.si("IYY")) / PROGRAM.si("ML"))   # 0.0947 m
+# The payload plate (E002-09): thickness 2e along the beam (its face at the tip), square side h from
+# the program's XIL: J_c/M = (4e² + h²)/12 → h = 0.130176 m (5.125 in = 0.130175 m).
+PAYLOAD_THICKNESS = 2 * payload_offset()
+PAYLOAD_SIDE = math.sqrt(12 * payload_centroidal_inertia(1.0) - PAYLOAD_THICKNESS ** 2)
 HUB_HEIGHT = 1.4
 
 
@@ -176,7 +205,7 @@ def build_spec(*, n_segments: int = DEFAULT_N, layout: str = DEFAULT_LAYOUT, loa
     root, pieces = segment_lengths(beam.L, n, layout)
     ell = beam.L / n
     k = beam.EI / ell
-    w1 = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load_kg, tip_inertia(load_kg), n=1)[0]
+    w1 = euler_bernoulli_frequencies(load_kg, 1, beam)[0]
     c = 2 * zeta_struct / w1 * k
     t = TABLE1.si("t")
     width = 2 * TABLE1.si("w") / 2 + TABLE1.si("d")   # visual: both bars and the gap between them
@@ -219,10 +248,11 @@ def build_spec(*, n_segments: int = DEFAULT_N, layout: str = DEFAULT_LAYOUT, loa
         parent = b
         offset = li
     tip = parent.add_body(name="tip", pos=[pieces[-1], 0, 0])
-    # payload: a box of side s in the x-z plane with M s²/6 = J (rotary inertia of XIL, scaled)
-    side = PAYLOAD_SIDE
-    tip.add_geom(name="payload", type=mujoco.mjtGeom.mjGEOM_BOX, size=[side / 2, width / 2, side / 2],
-                 material="load", contype=0, conaffinity=0, mass=load_kg)
+    # payload: the plate of XIL (E002-09), face at the tip: a box 2e thick along x, h × h across, its
+    # centre e beyond the tip; M (4e² + h²)/12 = J_c, the program's rotary inertia about its centre
+    tip.add_geom(name="payload", type=mujoco.mjtGeom.mjGEOM_BOX,
+                 size=[PAYLOAD_THICKNESS / 2, PAYLOAD_SIDE / 2, PAYLOAD_SIDE / 2],
+                 pos=[PAYLOAD_THICKNESS / 2, 0, 0], material="load", contype=0, conaffinity=0, mass=load_kg)
     tip.add_site(name="tip_site", pos=[0, 0, 0], size=[0.01, 0, 0])
     spec.add_actuator(name="hub_motor", target="hub", trntype=mujoco.mjtTrn.mjTRN_JOINT,
                       gear=[1, 0, 0, 0, 0, 0])
@@ -268,8 +298,7 @@ def physical_model(load_kg: float = 0.0, *, n_segments: int = DEFAULT_N, layout:
         spec = load_spec("flexible_link")
         set_payload(spec, load_kg)
         # the file's joint damping is for the 0 kg payload; rescale to the payload's ω₁ (MjSpec edit)
-        beam = Beam.from_params()
-        w1 = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load_kg, tip_inertia(load_kg), 1)[0]
+        w1 = euler_bernoulli_frequencies(load_kg, 1)[0]
         for j in spec.joints:
             if j.name.startswith("flex"):
                 j.damping = 2 * zeta_struct / w1 * j.stiffness
@@ -1501,9 +1530,8 @@ def convergence_study(Ns=(2, 4, 8, 10, 16, 32), loads=LOADS) -> dict:
     out = {"Ns": list(Ns), "reference": {}, "hencky": {}, "naive": {}, "errors": {"hencky": {}, "naive": {}},
            "orders": {}}
     for load in loads:
-        J = tip_inertia(load)
-        w = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load, J, 3)
-        st = eb.static_tip_deflection(beam.EI, beam.rhoA, beam.L, load, G_PHYS)
+        w = euler_bernoulli_frequencies(load, 3, beam)
+        st = euler_bernoulli_static_deflection(load, beam)
         out["reference"][f"{load:g}"] = {"freq_hz": list(w / (2 * math.pi)), "static_m": st}
         for layout in ("hencky", "naive"):
             res, errs = {}, {"f1": {}, "f2": {}, "f3": {}, "static": {}}
