@@ -344,3 +344,18 @@ def test_broken_report_page_is_nonzero_exit(monkeypatch, tmp_path, capsys):
                   "screenshot": None}
     monkeypatch.setattr(report, "reproduce", fake(no_browser))
     assert report.main(args) == 0
+
+
+def test_non_finite_cross_validation_is_a_failure_and_wins_over_finite_runs():
+    """A cross-validation error that turned non-finite (None once in JSON) is reported as not within
+    its tolerance, and is kept even when another experiment ran the same check with a finite error."""
+    from mjarm.report import crossval_summary
+    exps = [{"system": "s", "experiment": "s.a", "crossval": {"chk": {"max_error": 1e-9, "tolerance": 1e-6}}},
+            {"system": "s", "experiment": "s.b", "crossval": {"chk": {"max_error": None, "tolerance": 1e-6}}},
+            {"system": "s", "experiment": "s.c", "crossval": {"chk": {"max_error": 2e-9, "tolerance": 1e-6},
+                                                              "big": {"max_error": 3e-6, "tolerance": 1e-6}}}]
+    out = crossval_summary(exps)["s"]
+    assert out["chk"]["within"] is False and out["chk"]["non_finite"] and out["chk"]["experiment"] == "s.b"
+    assert out["big"]["within"] is False and out["big"]["max_error"] == 3e-6
+    ok = crossval_summary([exps[0], exps[2]])["s"]["chk"]
+    assert ok["within"] is True and ok["max_error"] == 2e-9 and "non_finite" not in ok

@@ -36,6 +36,7 @@ import fnmatch
 import html
 import io
 import json
+import math
 import os
 import platform
 import re
@@ -422,6 +423,14 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
         have = {e.system for e in exps}
         for sysname in sorted({e.system for e in registry.EXPERIMENTS.values()} - have):
             problems.append(f"system {sysname} has no quick experiment: --quick does not cover it")
+    crossval = crossval_summary(experiments)
+    for sysname, checks in crossval.items():
+        for name, cv in checks.items():
+            if cv.get("non_finite"):
+                problems.append(f"cross-validation {sysname}/{name} ({cv['experiment']}): the error is not finite")
+            elif cv["within"] is False:
+                problems.append(f"cross-validation {sysname}/{name} ({cv['experiment']}): error {cv['max_error']:.3g} "
+                                f"above its tolerance {cv['tolerance']:.3g} {cv['unit']}")
     summary = {
         "counts": counts, "total": len(entries), "experiments_run": len(exps), "crashed": crashed,
         "runtime_s": {e.id: runs[e.id]["runtime_s"] for e in sorted(exps, key=lambda e: e.id)},
@@ -431,23 +440,36 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
         "errata_files": [doc["file"] for doc in errata],
     }
     return {"schema": SCHEMA, "summary": summary, "results": entries, "experiments": experiments,
-            "import_errors": import_errors, "crossval": crossval_summary(experiments)}
+            "import_errors": import_errors, "crossval": crossval}
 
 
 def crossval_summary(experiments: list[dict]) -> dict:
-    """Largest MuJoCo-vs-analytic error per system and check: ``{system: {name: {...}}}``."""
+    """Largest MuJoCo-vs-analytic error per system and check: ``{system: {name: {...}}}``.
+
+    A check whose error is not a finite number (NaN/inf in the experiment, ``None`` once written as
+    JSON) is the worst possible result: it is kept over every finite one and marked ``within: False``
+    with ``non_finite: True``, so a cross-validation that turned non-finite cannot hide behind a
+    finite run of the same check."""
     out: dict[str, dict] = defaultdict(dict)
+
+    def finite(x) -> bool:
+        return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
     for rec in experiments:
         for name, cv in (rec.get("crossval") or {}).items():
             cv = cv if isinstance(cv, dict) else {"max_error": cv}
             err = cv.get("max_error")
             cur = out[rec["system"]].get(name)
-            if cur is None or (isinstance(err, (int, float)) and
-                               (not isinstance(cur["max_error"], (int, float)) or err > cur["max_error"])):
+            worse = (cur is None or (not finite(err) and not cur.get("non_finite"))
+                     or (finite(err) and finite(cur["max_error"]) and err > cur["max_error"]))
+            if worse:
                 tol = cv.get("tolerance")
-                within = (err <= tol) if isinstance(err, (int, float)) and isinstance(tol, (int, float)) else None
-                out[rec["system"]][name] = {"max_error": err, "tolerance": tol, "unit": cv.get("unit", ""),
-                                            "within": within, "experiment": rec["experiment"]}
+                entry = {"max_error": err if finite(err) else None, "tolerance": tol, "unit": cv.get("unit", ""),
+                         "within": (err <= tol) if finite(err) and finite(tol) else (False if not finite(err) else None),
+                         "experiment": rec["experiment"]}
+                if not finite(err):
+                    entry["non_finite"] = True
+                out[rec["system"]][name] = entry
     return {k: dict(sorted(v.items())) for k, v in sorted(out.items())}
 
 
@@ -719,7 +741,7 @@ def write_markdown(doc: dict, out_dir: Path, errata: list) -> Path:
               "|---|---|---|---|---|---|---|"]
         for sysname, checks in doc["crossval"].items():
             for name, cv in checks.items():
-                L.append(f"| {sysname} | {name} | {fmt(cv['max_error'])} | {fmt(cv['tolerance'])} | {cv['unit']} "
+                L.append(f"| {sysname} | {name} | {'non-finite' if cv.get('non_finite') else fmt(cv['max_error'])} | {fmt(cv['tolerance'])} | {cv['unit']} "
                          f"| {fmt(cv['within'])} | `{cv['experiment']}` |")
     else:
         L.append("No experiment reported a cross-validation.")
@@ -911,7 +933,7 @@ def write_html(doc: dict, out_dir: Path, errata: list) -> Path:
         for sysname, checks in doc["crossval"].items():
             for name, cv in checks.items():
                 st = {True: "match", False: "mismatch", None: "none"}[cv["within"]]
-                H.append(f"<tr><td>{_h(sysname)}</td><td>{_h(name)}</td><td class=\"num\">{_h(fmt(cv['max_error']))}"
+                H.append(f"<tr><td>{_h(sysname)}</td><td>{_h(name)}</td><td class=\"num\">{_h('non-finite' if cv.get('non_finite') else fmt(cv['max_error']))}"
                          f"</td><td class=\"num\">{_h(fmt(cv['tolerance']))}</td><td>{_h(cv['unit'])}</td>"
                          f'<td><span class="st st-{st}">{_h(fmt(cv["within"]))}</span></td>'
                          f"<td><code>{_h(cv['experiment'])}</code></td></tr>")
