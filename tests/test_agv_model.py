@@ -203,7 +203,7 @@ def test_torque_split_closes_and_matches_contact_forces():
 
 
 def _ns(**kw):
-    base = dict(controller="2", sampled=False, method="tustin", delay="0", scenario="step", amplitude="1.0",
+    base = dict(controller="2", sampled=False, method=None, delay=None, scenario="step", amplitude=None,
                 duration="0.05", no_friction=False, trolley=False, set=None, json=True, plots=None, video=None)
     base.update(kw)
     return argparse.Namespace(**base)
@@ -218,7 +218,9 @@ def test_cli_run_returns_the_contract():
 
 @pytest.mark.parametrize("bad", [dict(controller="3"), dict(scenario="fly"), dict(method="rk9"), dict(delay="2"),
                                  dict(sampled=True, controller="centralized"), dict(set=["nope=1"]),
-                                 dict(set=["M=-1"]), dict(duration="-1"), dict(amplitude="nan")])
+                                 dict(set=["M=-1"]), dict(duration="-1"), dict(amplitude="nan"),
+                                 dict(scenario="ramp", amplitude="2.0"),    # options that would be ignored
+                                 dict(method="tustin"), dict(delay="1")])
 def test_cli_bad_values_raise_parameter_error(bad):
     with pytest.raises(ParameterError):
         agv.run(_ns(**bad))

@@ -493,10 +493,11 @@ def exp_design(ctx: ExperimentContext) -> ExperimentResult:
          errata="E004-01", note="0.3/625 = 4.8e-4 exactly; the exact Jb gives 4.735e-4")
     _cmp(res, "Jt", "eq 7.16 text", "total motor-side inertia Jt", "kg m^2", 8.077e-4, d["Jt_rounded"], atol=5e-8,
          vt=d["Jt_exact"], note="value: with the printed Jb0; value_text_params: exact b1 = 0.25 (8.012e-4)")
-    _cmp(res, "tau_mec", "eq 7.19", "tau_mec = Jt Ra/(Kw Km) with the derived Ra", "ms", 4.0,
-         1e3 * d["Ra"] * ps.si("Jt_printed") / (ps.si("Kw") * ps.si("Km")), rtol=1e-12,
-         note=f"Ra = {d['Ra']:.6g} ohm, La = {d['La']:.6g} H derived from tau_mec, tau_arm with Km = Kw (E004-05)",
-         errata="E004-05")
+    # eq 7.19 is used backwards (Ra, La from the printed tau_mec, tau_arm, Km = Kw; E004-05): a comparison of
+    # tau_mec recomputed from that Ra could not fail, so the derived values are recorded, not compared
+    res.metrics["electrical_from_eq_7_19"] = {
+        "Ra_ohm": d["Ra"], "La_H": d["La"], "from": "tau_mec 4 ms, tau_arm 2.73 ms, Jt 8.077e-4 kg m^2, Km = Kw",
+        "errata": "E004-05"}
     # --- requirements (eqs 7.22, 7.25-7.28) -------------------------------------------------------
     rq = ref.requirements(overshoot=ps.si("overshoot"), tr=ps.si("tr_req"), ts=ps.si("ts_req"),
                           R0=ps.si("R0"), ebar=ps.si("ebar"), Kw=ps.si("Kw"))
@@ -773,9 +774,11 @@ def exp_sampled(ctx: ExperimentContext) -> ExperimentResult:
          "deg", 83.9, c2d["pm_deg"], atol=0.05, errata="E004-07")
     _cmp(res, "sampled.overshoot_tustin", "Table 7.3 (overshoot) vs the 50 ms loop", "overshoot of loop 2, Tustin",
          "%", 0.02, c2.get("overshoot_pct"), atol=0.005, errata="E004-07")
-    _cmp(res, "sampled.loop1_stable", "§7.4 step 1 vs the 50 ms loop", "loop 1 sampled: largest |closed-loop pole|",
-         "-", 1.0, table["C1/tustin/delay0"]["max_abs_pole"], errata="E004-07",
-         note="source value 1 is the stability limit; loop 1 (wc = 181 rad/s > ws/2 = 62.8) is unstable sampled")
+    res.add(Comparison(id="agv.sampled.loop1_stable", source=SRC, figure_or_table="§7.4 step 1 vs the 50 ms loop",
+                       quantity="loop 1 sampled: largest |closed-loop pole| (stable: < 1)", unit="-", source_value=1.0,
+                       value=float(table["C1/tustin/delay0"]["max_abs_pole"]), kind="at_most", errata="E004-07",
+                       note="the text calls 50 ms sampling adequate, i.e. every pole inside the unit circle; loop 1 "
+                            "(wc = 181 rad/s > ws/2 = 62.8) is unstable sampled"))
     if ctx.plots:
         fig, ax = plots.new_figure(1, 2, figsize=(10, 4))
         t, y = ref.closed_loop_step(ref.controller(2) * plant_tf(ps, "printed"), t_end=3.0, n=30001)
@@ -1184,10 +1187,11 @@ SCENARIOS = ("step", "ramp", "start", "lap")
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default="2", help="1 (eq 7.29) | 2 (eq 7.30) | centralized (inverse dynamics)")
     p.add_argument("--sampled", action="store_true", help="run the speed loop at Ts = 50 ms (§7.3) instead of every step")
-    p.add_argument("--method", default="tustin", help="discretization of the sampled loop: " + ", ".join(ref.DISCRETIZATIONS))
-    p.add_argument("--delay", default="0", help="computation delay of the sampled loop in samples: 0 | 1")
+    p.add_argument("--method", default=None, help="discretization of the sampled loop (with --sampled; default tustin): "
+                   + ", ".join(ref.DISCRETIZATIONS))
+    p.add_argument("--delay", default=None, help="computation delay of the sampled loop in samples (with --sampled): 0 | 1")
     p.add_argument("--scenario", default="step", help="step | ramp | start | lap")
-    p.add_argument("--amplitude", default="1.0", help="motor-speed step [rad/s] (scenario step)")
+    p.add_argument("--amplitude", default=None, help="motor-speed step [rad/s] (scenario step only; default 1.0)")
     p.add_argument("--duration", default=None, help="simulated time [s] (default: scenario's)")
     p.add_argument("--no-friction", action="store_true", help="switch eq 6.9 off")
     p.add_argument("--trolley", action="store_true", help="tow the off-centre load (beyond the excerpt)")
@@ -1209,13 +1213,19 @@ def run(args: argparse.Namespace) -> dict:
     from ..params import apply_set_arguments
     controller = _choice("--controller", getattr(args, "controller", "2"), CONTROLLERS)
     scenario = _choice("--scenario", getattr(args, "scenario", "step"), SCENARIOS)
-    method = _choice("--method", getattr(args, "method", "tustin"), ref.DISCRETIZATIONS)
-    delay = int(_choice("--delay", getattr(args, "delay", "0"), ("0", "1")))
     sampled = bool(getattr(args, "sampled", False))
+    for opt, val in (("--method", getattr(args, "method", None)), ("--delay", getattr(args, "delay", None))):
+        if val is not None and not sampled:
+            raise ParameterError(opt, val, "only with --sampled (the continuous loop has no discretization)")
+    method = _choice("--method", getattr(args, "method", None) or "tustin", ref.DISCRETIZATIONS)
+    delay = int(_choice("--delay", getattr(args, "delay", None) or "0", ("0", "1")))
     if sampled and controller == "centralized":
         raise ParameterError("--sampled", True, "only with --controller 1 or 2 (the centralized loop runs every step)")
     (ps,) = apply_set_arguments(getattr(args, "set", None), PUBLISHED)
-    amplitude = check_finite_number("--amplitude", getattr(args, "amplitude", 1.0), lo=-400.0, hi=400.0)
+    amp_given = getattr(args, "amplitude", None)
+    if amp_given is not None and scenario != "step":
+        raise ParameterError("--amplitude", amp_given, f"only with --scenario step (scenario {scenario} has its own profile)")
+    amplitude = check_finite_number("--amplitude", 1.0 if amp_given is None else amp_given, lo=-400.0, hi=400.0)
     dur_arg = getattr(args, "duration", None)
     friction = not getattr(args, "no_friction", False)
     trolley = bool(getattr(args, "trolley", False))

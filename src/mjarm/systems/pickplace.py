@@ -806,7 +806,7 @@ def exp_kinematics(ctx: ExperimentContext) -> ExperimentResult:
         "ours": {"n": ours["n_conditions"], "rank": ours["rank"], "residual_max": ours["max_residual"]}}
     res.add(Comparison(id="pickplace.traj.n_conditions", source=SOURCE, figure_or_table="section 7.2",
                        quantity="constraints per joint for a 9th-degree polynomial", unit="-", source_value=8,
-                       value=10, atol=0, errata="E001-08",
+                       value=ours["n_coefficients"], atol=0, errata="E001-08",
                        note="a 9th-degree polynomial has 10 coefficients; the text's 8 leave 2 free, all 12 stated "
                             "conditions over-determine it"))
     traj = ref.Trajectory()
@@ -1174,7 +1174,7 @@ def single_joint_check(h: float = 1e-3, *, duration: float = 1.0, q23=(2.0, 1.0)
 # CLI
 # ----------------------------------------------------------------------------------------------
 def add_run_arguments(parser) -> None:
-    parser.add_argument("--controller", default="mct", help="pd | ct | mct | robust | adaptive (section 8)")
+    parser.add_argument("--controller", default="mct", help="pd | ct | mct | robust | adaptive (section 8; default mct)")
     parser.add_argument("--law", default="printed",
                         help="printed (the law as the source prints it) | textbook (pd: + gravity compensation at the "
                              "pick pose; ct: computed torque); mct/robust/adaptive have one law")
