@@ -379,7 +379,11 @@ def test_cli_run_returns_the_contract():
 @pytest.mark.parametrize("kw", [dict(load=-1.0), dict(gains="2"), dict(gains="a,b"), dict(target=float("nan")),
                                 dict(damping=-0.1), dict(model="rigid"), dict(controller="lqr"),
                                 dict(input="ramp"), dict(model="thesis", controller="shaped"), dict(set=["nope=1"]),
-                                dict(set=["E=-1"]), dict(set=["PS"])])
+                                dict(set=["E=-1"]), dict(set=["PS"]),
+                                # options that would be silently ignored are refused
+                                dict(model="physical", controller="shaped", gains="2,1"),
+                                dict(model="physical", controller="shaped", input="planned"),
+                                dict(video="/tmp/never.mp4"), dict(exaggerate=5.0)])
 def test_cli_bad_values_raise_parameter_error(kw):
     with pytest.raises(ParameterError):
         fx.run(_args(**kw))

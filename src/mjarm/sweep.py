@@ -187,6 +187,7 @@ class RectangularAdapter:
     """The rectangular arm (seed 000): factors, metrics and the two ways to compute a chunk."""
 
     name = "rectangular"
+    HAS_GRAVITY_SWITCH = True           # --gravity: the z axis lifts the load (ch. VI.C)
     AXES = ("x", "y", "z")
     MOVE_METRICS = ("move_time_s",) + tuple(f"settle_time_{a}_s" for a in "xyz") + \
         tuple(f"overshoot_{a}_in" for a in "xyz") + tuple(f"steady_state_error_{a}_in" for a in "xyz")
@@ -324,6 +325,7 @@ class RevoluteAdapter:
     [0, 0.4] to 0.002 oz·s²/in)."""
 
     name = "revolute"
+    HAS_GRAVITY_SWITCH = True           # --gravity: Appendices J-K
     METRICS = ("move_time_s", "joint2_min_position_rad", "joint2_reverse_s", "joint2_min_velocity_rad_s",
                "max_overshoot_rad", "critical_load")
     DEFAULT_METRICS = ("move_time_s", "joint2_min_position_rad", "joint2_reverse_s")
@@ -712,6 +714,10 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
     """
     import pandas as pd
     ad = adapter(system)
+    if gravity and not getattr(ad, "HAS_GRAVITY_SWITCH", False):
+        raise ParameterError("--gravity", gravity, f"off for {system} (a gravity switch exists for: "
+                             + ", ".join(n for n in available_systems() if getattr(adapter(n), "HAS_GRAVITY_SWITCH", False))
+                             + ")")
     sets = dict(sets or {})
     if params is None:                  # the system's own default set (revolute: published; as-run otherwise)
         params = getattr(ad, "DEFAULT_PARAMS", "as-run")

@@ -797,7 +797,7 @@ def thesis_run(load, kv, kp, *, target=1.0, input="step", zeta=0.0, saturation=N
 def _try_thesis(*a, **k):
     try:
         return thesis_run(*a, **k), None
-    except (FloatingPointError, ValueError, OverflowError) as exc:
+    except (FloatingPointError, OverflowError) as exc:   # divergence only; a ValueError is a bug
         return None, str(exc)
 
 
@@ -943,7 +943,7 @@ def exp_thesis_tables(ctx: ExperimentContext) -> ExperimentResult:
         try:
             rr = erls.simulate_thesis(m4, kv=kv, kp=kp, method="rk4", V0=m4.static_deflection())
             eq[f"kp{kp:g}"] = float(np.max(np.abs(rr.torque_req)))
-        except (FloatingPointError, ValueError, OverflowError) as exc:
+        except (FloatingPointError, OverflowError) as exc:   # divergence only; a ValueError is a bug
             eq[f"kp{kp:g}"] = str(exc)
     r.metrics["table5_4.233kg_from_model_equilibrium"] = eq
     # ... and with REC's valve drop taken at the present pressure (the mechanism of E002-09)
@@ -1693,8 +1693,9 @@ def exp_new_controller(ctx: ExperimentContext) -> ExperimentResult:
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--load", type=float, default=0.0, help="tip payload [kg] (thesis: 0, 2.115, 4.233)")
     p.add_argument("--target", type=float, default=1.0, help="desired tip (total) angle [rad]")
-    p.add_argument("--gains", type=str, default="8,16", help="KV,KP of the thesis controller")
-    p.add_argument("--input", choices=("step", "planned"), default="step")
+    p.add_argument("--gains", type=str, default=None, help="KV,KP of the thesis controller (default 8,16)")
+    p.add_argument("--input", choices=("step", "planned"), default=None,
+                   help="the thesis controller's command (default step)")
     p.add_argument("--damping", type=float, default=0.0, help="small-motion damping ratio ζ (thesis model)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a Table 1 or App. B program constant (units as printed; see mjarm params flexible), "
@@ -1702,9 +1703,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "and hydraulics; repeatable")
     p.add_argument("--model", choices=("thesis", "physical"), default="thesis")
     p.add_argument("--controller", choices=("thesis", "shaped"), default="thesis")
-    p.add_argument("--saturate", action="store_true", help="limit the valve current to 15 mA")
+    p.add_argument("--saturate", action="store_true",
+                   help="limit the valve current to 15 mA (always on with --controller shaped, designed for it)")
     p.add_argument("--duration", type=float, default=None)
-    p.add_argument("--exaggerate", type=float, default=1.0, help="bending exaggeration of the video only")
+    p.add_argument("--exaggerate", type=float, default=None, help="bending exaggeration of the video only (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plots", default=None, metavar="DIR", help="write the time-history plot here")
     p.add_argument("--video", default=None, metavar="FILE", help="render a physical run to an mp4 (OSMesa)")
@@ -1723,9 +1725,11 @@ def _parse_gains(s: str):
 def run(args: argparse.Namespace) -> dict:
     load = check_finite_number("load", getattr(args, "load", 0.0), lo=0.0, hi=20.0)
     target = check_finite_number("target", getattr(args, "target", 1.0), lo=-3.0, hi=3.0)
-    kv, kp = _parse_gains(getattr(args, "gains", "8,16"))
+    gains = getattr(args, "gains", None)
+    kv, kp = _parse_gains("8,16" if gains is None else gains)
     zeta = check_finite_number("damping", getattr(args, "damping", 0.0), lo=0.0, hi=5.0)
-    inp = getattr(args, "input", "step")
+    inp_given = getattr(args, "input", None)
+    inp = "step" if inp_given is None else inp_given
     if inp not in ("step", "planned"):
         raise ParameterError("input", inp, "'step' or 'planned'")
     model = getattr(args, "model", "thesis")
@@ -1734,16 +1738,28 @@ def run(args: argparse.Namespace) -> dict:
         raise ParameterError("model", model, "'thesis' or 'physical'")
     if controller not in ("thesis", "shaped"):
         raise ParameterError("controller", controller, "'thesis' or 'shaped'")
-    sat = 15.0 if getattr(args, "saturate", False) else None
+    if controller == "shaped" and gains is not None:
+        raise ParameterError("gains", gains, "unset with --controller shaped (its gains come from the linearized arm)")
+    if controller == "shaped" and inp_given is not None:
+        raise ParameterError("input", inp_given, "unset with --controller shaped (it plans its own shaped move)")
+    sat = 15.0 if getattr(args, "saturate", False) or controller == "shaped" else None
     duration = getattr(args, "duration", None)
     if duration is not None:
         duration = check_finite_number("duration", duration, lo=1e-3, hi=30.0)
-    exag = check_finite_number("exaggerate", getattr(args, "exaggerate", 1.0), lo=0.0, hi=50.0)
+    video = getattr(args, "video", None)
+    exag_given = getattr(args, "exaggerate", None)
+    if video is not None and model != "physical":
+        raise ParameterError("video", video, "only with --model physical (the thesis model has no geometry to render)")
+    if exag_given is not None and video is None:
+        raise ParameterError("exaggerate", exag_given, "only with --video FILE (it scales the rendered bending)")
+    exag = check_finite_number("exaggerate", 1.0 if exag_given is None else exag_given, lo=0.0, hi=50.0)
     sets = parse_assignments(getattr(args, "set", None))
     t1, prog = assign_to_sets(sets, TABLE1, PROGRAM)
     params = {"load_kg": load, "target_rad": target, "kv": kv, "kp": kp, "input": inp, "damping": zeta,
               "model": model, "controller": controller, "saturation_mA": sat,
               "set": sets}
+    if controller == "shaped":          # the thesis controller's gains and command do not apply
+        params.update(kv=None, kp=None, input=None)
     units = {"angle": "rad", "torque": "N·m", "current": "mA", "time": "s", "deflection": "m"}
     t0 = time.perf_counter()
     if model == "thesis":
@@ -1762,23 +1778,26 @@ def run(args: argparse.Namespace) -> dict:
                                                                 relative_to=abs(target - rr.phi[0])),
                        "diverged": False}
             tr = (rr.t, rr.phi, rr.torque_req, rr.current)
-        except (FloatingPointError, ValueError, OverflowError) as exc:
+        except (FloatingPointError, OverflowError) as exc:   # divergence only; a ValueError is a bug
             metrics = {"diverged": True, "error": str(exc)}
             tr = None
     else:
         if zeta:
             raise ParameterError("damping", zeta, "0 with --model physical (structural damping is built in)")
         pr = run_physical(load, controller=controller, target=target, kv=kv, kp=kp, duration=duration,
-                          saturate=sat is not None or controller == "shaped", input=inp, t1=t1, p=prog)
+                          saturate=sat is not None, input=inp, t1=t1, p=prog)
         metrics = {"diverged_at": pr.diverged_at, "max_current": float(np.nanmax(np.abs(pr.current))),
                    "max_torque": float(np.nanmax(np.abs(pr.torque))), "final_phi": float(pr.phi[-1])}
         metrics.update(motion_metrics(pr.t, pr.phi, target, after=pr.meta.get("move_end", pr.t[-1])))
         tr = (pr.t, pr.phi, pr.torque, pr.current)
-        if getattr(args, "video", None) and pr.diverged_at is None:
-            metrics["video"] = render_run(load, pr, args.video, exaggerate=exag)
+        if video and pr.diverged_at is None:
+            metrics["video"] = render_run(load, pr, video, exaggerate=exag)
+        elif video:
+            metrics["video"] = f"not rendered: the run turned non-finite at t = {pr.diverged_at:.4g} s"
     metrics["wall_time_s"] = time.perf_counter() - t0
     if getattr(args, "plots", None) and tr is not None:
-        fig, ax = new_figure(3, 1, figsize=(7, 6), sharex=True)
+        fig, ax = new_figure(3, 1, figsize=(7, 6), sharex=True,
+                             title=f"Flexible link, {model} model, {controller} controller, load {load:g} kg")
         for a, y, lab in zip(ax[:, 0], tr[1:], ("Φ [rad]", "torque [N·m]", "current [mA]")):
             a.plot(tr[0], y)
             a.set(ylabel=lab)
@@ -1803,8 +1822,21 @@ def summarize(out: dict) -> str:
     lines = [f"flexible link ({p['model']} model, {p['controller']} controller), load {p['load_kg']:g} kg, "
              f"target {p['target_rad']:g} rad"]
     for k, v in m.items():
-        lines.append(f"  {k}: {v:.6g}" if isinstance(v, float) else f"  {k}: {v}")
+        unit = _metric_unit(k)
+        lines.append(f"  {k}: {v:.6g}{' ' + unit if unit else ''}" if isinstance(v, float) else f"  {k}: {v}")
     return "\n".join(lines)
+
+
+def _metric_unit(key: str) -> str:
+    """The unit of a ``mjarm run flexible`` metric, from its name (the JSON's ``units`` by quantity)."""
+    for suffix, unit in (("_s", "s"), ("_rad", "rad"), ("_m", "m"), ("_mA", "mA"), ("_2pct", "s")):
+        if key.endswith(suffix):
+            return unit
+    for part, unit in (("current", "mA"), ("torque", "N·m"), ("phi_ddot", "rad/s²"), ("phi_dot", "rad/s"),
+                       ("phi", "rad")):
+        if part in key:
+            return unit
+    return ""
 
 
 register_system(System(name=SYSTEM, title="Single flexible link on an electrohydraulic actuator (ERLS)",
