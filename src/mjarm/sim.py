@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 from collections.abc import Callable
 from typing import Protocol
 
@@ -34,6 +35,40 @@ from .errors import NonFiniteStateError
 
 _WARN = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
          mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
+
+
+class StateGuard:
+    """:func:`check_state` for one (model, data) with its views cached, for the recording loop.
+
+    The fast path sums each state vector once (a sum is finite iff every element is, unless finite
+    values overflow it, which only sends the check to the full test) and reads the live warning
+    counters; anything suspicious goes to :func:`check_state`, which raises with the details.
+    About 5 µs instead of 15 µs a check (rectangular arm, 2026-12-20)."""
+
+    __slots__ = ("system", "model", "data", "_arrays", "_warn", "warn0")
+
+    def __init__(self, system: str, model, data):
+        self.system, self.model, self.data = system, model, data
+        self._arrays = tuple(a for a in (data.qpos, data.qvel, data.act, data.ctrl) if a.size)
+        self._warn = tuple(data.warning[w] for w in _WARN)
+        self.warn0 = [w.number for w in self._warn]
+
+    def __call__(self, t_now: float, t_prev: float) -> None:
+        suspicious = False
+        try:
+            for a in self._arrays:
+                if not math.isfinite(a.sum()):
+                    suspicious = True
+                    break
+        except FloatingPointError:      # a caller's np.errstate(over="raise") and a finite overflow
+            suspicious = True
+        if not suspicious:
+            for w, n0 in zip(self._warn, self.warn0):
+                if w.number > n0:
+                    suspicious = True
+                    break
+        if suspicious:
+            check_state(self.system, self.model, self.data, self.warn0, t_now, t_prev)
 
 
 class Controller(Protocol):
@@ -109,7 +144,7 @@ def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller 
     first = {k: np.asarray(s.fn(model, data), float) for k, s in signals.items()}
     rec = {k: np.empty((nrec,) + v.shape) for k, v in first.items()}
     t = np.empty(nrec)
-    warn0 = [data.warning[w].number for w in _WARN]
+    guard = StateGuard(system, model, data)
     step = mujoco.mj_step
     if controller is not None:
         controller.reset(model, data)
@@ -120,7 +155,7 @@ def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller 
     for k in range(nsteps + 1):
         if k % record_every == 0:
             t_now = t0 + k * h
-            check_state(system, model, data, warn0, t_now, t_prev)
+            guard(t_now, t_prev)
             t_prev = t_now
             t[irec] = data.time
             for _, fn, arr in items:
@@ -133,7 +168,7 @@ def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller 
         step(model, data)
         if events is not None:
             events(model, data)
-    check_state(system, model, data, warn0, t0 + nsteps * h, t_prev)
+    guard(t0 + nsteps * h, t_prev)
     return Trace(t=t[:irec], signals={k: v[:irec] for k, v in rec.items()},
                  units={k: s.unit for k, s in signals.items()}, meta=dict(meta or {}))
 

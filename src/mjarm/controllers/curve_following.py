@@ -44,11 +44,21 @@ class JointEncoders:
         self.dadr = model.jnt_dofadr[jnt].copy()
         self.gear = model.actuator_gear[ids, 0].copy()
 
-    def angle(self, data) -> np.ndarray:
-        return data.qpos[..., self.qadr] * self.gear
+    def angle(self, data, out: np.ndarray | None = None) -> np.ndarray:
+        """θ = gear·q [rad]; into ``out`` (shape (n,) or (nsim, n)) without allocating when given."""
+        if out is None:
+            return data.qpos[..., self.qadr] * self.gear
+        np.take(data.qpos, self.qadr, axis=-1, out=out)
+        out *= self.gear
+        return out
 
-    def rate(self, data) -> np.ndarray:
-        return data.qvel[..., self.dadr] * self.gear
+    def rate(self, data, out: np.ndarray | None = None) -> np.ndarray:
+        """θ̇ = gear·q̇ [rad/s]; into ``out`` without allocating when given."""
+        if out is None:
+            return data.qvel[..., self.dadr] * self.gear
+        np.take(data.qvel, self.dadr, axis=-1, out=out)
+        out *= self.gear
+        return out
 
 
 class CurveFollower:
@@ -70,7 +80,8 @@ class CurveFollower:
         new_move_on_command_change: a change of R starts a new move (False: a disturbance pulse on
             the command, as in App. D, leaves N, the switch flag and Km alone).
 
-    Per-step cost: about 15 in-place numpy calls, no allocation; the sample (every T) allocates.
+    Per-step cost: about 15 in-place numpy calls, no allocation; the sample (every T) about 25, no
+    allocation either (preallocated buffers; test ``test_curve_follower_does_not_allocate``).
     """
 
     def __init__(self, drive, encoders: JointEncoders, *, km0, command, vsat=150.0, k1=0.6, k2=1.0e4,
@@ -108,6 +119,10 @@ class CurveFollower:
         self._cr0, self._crprev, self._crprev2, self._vest = z(), z(), z(), z()
         self._e, self._sq, self._tmp = z(), z(), z()
         self._kmh, self._kmh2 = z(), z()
+        # sample buffers (_sample): encoder readings, estimator terms, the switching test
+        self._cr, self._crdot, self._b1, self._b2 = z(), z(), z(), z()
+        bz = lambda: np.zeros(shape, bool)  # noqa: E731
+        self._sw, self._sw2, self._newly, self._upd = bz(), bz(), bz(), bz()
         self._last_cmd = None
         self._nsamp = 0
         self._t_next = 0.0
@@ -177,34 +192,54 @@ class CurveFollower:
         self.drive.apply(data, v)
 
     def _sample(self, data) -> None:
-        cr = self.enc.angle(data)
+        """One sampling instant (every T; ch. IV.C): estimate Km while the joint accelerates (eq. 4.9),
+        detect the switch to curve following, reset the model to the measurement.  In place."""
+        cr = self.enc.angle(data, out=self._cr)
+        crdot, b1, b2 = self._crdot, self._b1, self._b2
         n = self._nsamp
         if self.velocity == "measured":
-            crdot = self.enc.rate(data)
+            self.enc.rate(data, out=crdot)
         elif n == 0:
-            crdot = np.zeros(self.shape)
-        elif n == 1:
-            crdot = 2.0 * (cr - self._crprev) / self.T - self._vest                      # eq. 4.10
+            crdot[...] = 0.0
         else:
-            prev = (cr - self._crprev2) / (2.0 * self.T)                                  # eq. 4.11
-            crdot = 2.0 * (cr - self._crprev) / self.T - prev
+            np.subtract(cr, self._crprev, out=crdot)                # eq. 4.10: 2·(CR − CR₋₁)/T − v̂
+            np.multiply(crdot, 2.0, out=crdot)
+            np.divide(crdot, self.T, out=crdot)
+            if n == 1:
+                crdot -= self._vest
+            else:                                                   # eq. 4.11: v̂ = (CR − CR₋₂)/(2T)
+                np.subtract(cr, self._crprev2, out=b1)
+                np.divide(b1, 2.0 * self.T, out=b1)
+                crdot -= b1
         if n > 0:
-            xdot = self.xdot
-            switching = (np.abs(self.cdot) > np.abs(xdot)) & (np.sign(self.cdot) == np.sign(xdot))
-            newly = switching & ~self.switched
-            self.switched |= switching
-            upd = ~self.switched
+            np.multiply(self._sq, self.a_k1, out=b2)                # Ẋ of the last step (eq. 3.14)
+            sw, sw2 = self._sw, self._sw2
+            np.abs(self.cdot, out=b1)
+            np.abs(b2, out=b2)
+            np.greater(b1, b2, out=sw)                              # |Ċ| > |Ẋ| ...
+            np.multiply(self._sq, self.a_k1, out=b2)
+            np.sign(self.cdot, out=b1)
+            np.sign(b2, out=b2)
+            np.equal(b1, b2, out=sw2)                               # ... with the same sign
+            sw &= sw2
+            np.logical_not(self.switched, out=self._newly)
+            self._newly &= sw
+            self.switched |= sw
+            upd = np.logical_not(self.switched, out=self._upd)
             if upd.any():
                 tn = n * self.T
-                km_est = 2.0 * np.abs(cr - self._cr0) / (self.vsat * tn * tn)                 # eq. 4.9
-                np.copyto(self.km, km_est, where=upd)
+                np.subtract(cr, self._cr0, out=b1)                  # eq. 4.9: Km = 2|CR − CR0|/(Vsat·t²)
+                np.abs(b1, out=b1)
+                np.multiply(b1, 2.0, out=b1)
+                np.divide(b1, self.vsat * tn * tn, out=b1)
+                np.copyto(self.km, b1, where=upd)
                 self._gains()
             if self.velocity == "estimator":
-                crdot = np.where(newly, self.cdot, crdot)     # switching-time correction (ch. IV.C)
+                np.copyto(crdot, self.cdot, where=self._newly)     # switching-time correction (ch. IV.C)
             if self.model_reset == "always":
                 self.c[...] = cr
                 self.cdot[...] = crdot
-            else:                                             # only the joints that have switched
+            else:                                                   # only the joints that have switched
                 np.copyto(self.c, cr, where=self.switched)
                 np.copyto(self.cdot, crdot, where=self.switched)
         if self.velocity == "estimator":

@@ -128,11 +128,17 @@ class StepTask(_common.Task):
 class _ObservedEncoders:
     """Duck-typed :class:`~mjarm.controllers.JointEncoders` reading the observation instead of MjData."""
 
-    def angle(self, view):
-        return view.position
+    def angle(self, view, out=None):
+        if out is None:
+            return view.position
+        out[...] = view.position
+        return out
 
-    def rate(self, view):
-        return view.velocity
+    def rate(self, view, out=None):
+        if out is None:
+            return view.velocity
+        out[...] = view.velocity
+        return out
 
 
 class _HeldVoltage:
