@@ -267,6 +267,89 @@ def test_non_finite_state_stops_with_time_and_place():
         simulate(m, d, Bad(), duration=0.01, signals={}, system="rectangular")
 
 
+@pytest.mark.parametrize("vector", ["qpos", "qvel", "act", "ctrl"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_state_guard_names_the_vector_and_element(vector, bad):
+    """simulate's cached fast check (sum finiteness) reports exactly what check_state reports."""
+    from mjarm.sim import StateGuard
+    arm = R.build(R.AS_RUN)
+    m, d = arm.model, mujoco.MjData(arm.model)
+    guard = StateGuard("rectangular", m, d)
+    guard(0.0, 0.0)                                  # finite: silent
+    getattr(d, vector)[1] = bad
+    with pytest.raises(NonFiniteStateError, match=rf"data\.{vector}\[1\]"):
+        guard(0.5, 0.25)
+
+
+def test_state_guard_large_finite_values_and_warnings():
+    """Finite values whose sum overflows are not an error; a new MuJoCo bad-state warning is."""
+    from mjarm.sim import StateGuard
+    arm = R.build(R.AS_RUN)
+    m, d = arm.model, mujoco.MjData(arm.model)
+    guard = StateGuard("rectangular", m, d)
+    d.qvel[:] = 1e308                                # sum overflows to inf, every element finite
+    with np.errstate(over="ignore"):
+        guard(0.0, 0.0)
+    with np.errstate(all="raise"):                   # a caller's strict errstate does not leak out either
+        guard(0.0, 0.0)
+    d.qvel[:] = 0.0
+    d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number += 1
+    with pytest.raises(NonFiniteStateError, match="BADQACC"):
+        guard(0.1, 0.0)
+
+
+@pytest.mark.parametrize("velocity", ["measured", "estimator"])
+def test_curve_follower_does_not_allocate(velocity):
+    """The per-step call and the sample (every T: Km estimate, switch test, model reset) run on
+    preallocated buffers: over a whole move (6000 steps, 240 samples) nothing is left behind and the traced peak
+    stays below 2 kB (measured 1.08 kB: MjData's view objects; the sample with temporaries peaked at
+    3.1-3.3 kB)."""
+    import tracemalloc
+
+    from mjarm.controllers import CurveFollower
+    arm = R.build(R.AS_RUN, timestep=R.MUJOCO_TIMESTEP)
+    m, d = arm.model, mujoco.MjData(arm.model)
+    ctl = CurveFollower(arm.drive, arm.encoders, km0=[59.29, 90.25, 77.44], command=[2.0, 2.0, 2.0],
+                        velocity=velocity)
+    d2 = mujoco.MjData(m)
+    tracemalloc.start()                      # traced from the start: one-time caches land in the warm-up
+    ctl.reset(m, d)
+    for _ in range(6000):                    # a whole move first (every code path once)
+        ctl(m, d)
+        mujoco.mj_step(m, d)
+    ctl.reset(m, d2)                         # then the same move again, measured
+    tracemalloc.reset_peak()
+    cur0, _ = tracemalloc.get_traced_memory()
+    for _ in range(6000):
+        ctl(m, d2)
+        mujoco.mj_step(m, d2)
+    cur, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak - cur0 < 2048 and cur - cur0 < 512, (peak - cur0, cur - cur0)
+
+
+def test_critical_load_cli_max_load_bounds_the_search(capsys):
+    """--max-load is the bisection's upper end: below the critical load (0.83) nothing overshoots, and
+    the answer says so and where the search stopped; a non-positive bound is refused (exit 2)."""
+    import json
+
+    from mjarm.cli import main
+    assert main(["critical-load", "rectangular", "--max-load", "0.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["critical_load"] is None and "0.5" in out["note"] and "--max-load" in out["note"]
+    assert main(["critical-load", "rectangular", "--max-load", "0"]) == 2
+    assert "--max-load" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["run", "rectangular"], ["critical-load", "rectangular"], ["run", "revolute"],
+                                  ["critical-load", "revolute"]])
+def test_cli_refuses_delt_where_only_the_replay_uses_it(argv, capsys):
+    """DELT is the DSL listing's RK4 step; a MuJoCo run would ignore it, so --set DELT is refused (exit 2)."""
+    from mjarm.cli import main
+    assert main(argv + ["--set", "DELT=0.00007"]) == 2
+    assert "DELT" in capsys.readouterr().err
+
+
 def test_cli_exit_codes(capsys):
     from mjarm.cli import main
     assert main(["run", "rectangular", "--load", "-1"]) == 2

@@ -91,9 +91,9 @@ MOVE_BAND_IN = 1.0e-4     # move complete: error stays below 1e-4 in (a decade a
 SETTLE_FRACTION = 0.02    # 2 % settling band
 OVERSHOOT_CRITERION_IN = 1.0e-3   # critical load: the largest load with overshoot ≤ 1e-3 in on every axis
 # MuJoCo step: Euler (integrates the dcmotor current exactly) at 10 µs, chosen by convergence: the
-# move time is 41.70 / 41.85 / 41.85 / 41.90 ms at 50 / 25 / 10 / 5 µs and the steady-state chatter
-# of the zero-order-held bang-bang amplifier falls from 2.2e-4 to 5e-5 in (y axis) at 10 µs (docs/errata,
-# E000-R05).  The controller samples every T = 250 µs = 25 steps.
+# steady-state chatter of the zero-order-held bang-bang amplifier (y axis) is 2.3e-4 / 1.2e-4 / 6.2e-5 /
+# 2.8e-5 in at 50 / 25 / 10 / 5 µs, inside the 1e-4 in move band from 10 µs on, and the move time is
+# 41.90 ms at both 10 and 5 µs (docs/errata, E000-R05).  The controller samples every T = 250 µs = 25 steps.
 MUJOCO_TIMESTEP = 1.0e-5
 
 
@@ -379,7 +379,8 @@ def critical_load(p: ParamSet = AS_RUN, *, gravity: bool = False, targets_in=Non
             pool.shutdown()
     if not res["failed_at_hi"]:
         return {"critical_load": None, "criterion": CRITERION, "evaluations": res["evaluations"],
-                "wall_time_s": time.perf_counter() - t0, "note": f"no overshoot up to {hi}"}
+                "wall_time_s": time.perf_counter() - t0,
+                "note": f"no overshoot up to {hi} (the search's upper end; CLI --max-load)"}
     return {"critical_load": round(0.5 * (res["lo"] + res["hi"]), 4), "bracket": [res["lo"], res["hi"]],
             "criterion": CRITERION, "evaluations": res["evaluations"], "wall_time_s": time.perf_counter() - t0}
 
@@ -412,7 +413,7 @@ def plot_move(mv: Move, out_dir: Path, stem: str, title: str, *, ref: Move | Non
     fig, ax = new_figure(3, 1, title=f"Phase plane (Ċ, ĊR, Ẋ vs CR) — {title}", figsize=(6.5, 7.5))
     for i, a in enumerate(AXES):
         x = ax[i, 0]
-        x.plot(mv.cr[:, i], mv.cdot[:, i], color=COLORS["model"], lw=0.8, label="Ċ (model)")
+        x.plot(mv.cr[:, i], mv.cdot[:, i], color=COLORS["model"], lw=0.8, zorder=3, label="Ċ (model)")
         x.plot(mv.cr[:, i], mv.crdot[:, i], color=COLORS["motor"], label="ĊR (arm, MuJoCo)")
         x.plot(mv.cr[:, i], mv.xdot[:, i], color=COLORS["command"], ls="--", label="Ẋ (commanded velocity)")
         if ref is not None:
@@ -424,7 +425,7 @@ def plot_move(mv: Move, out_dir: Path, stem: str, title: str, *, ref: Move | Non
     fig, ax = new_figure(3, 1, title=f"Step response (C, CR, R vs time) — {title}", figsize=(6.5, 7.5), sharex=True)
     for i, a in enumerate(AXES):
         x = ax[i, 0]
-        x.plot(mv.t * 1e3, mv.c[:, i], color=COLORS["model"], lw=0.8, label="C (model)")
+        x.plot(mv.t * 1e3, mv.c[:, i], color=COLORS["model"], lw=0.8, zorder=3, label="C (model)")
         x.plot(mv.t * 1e3, mv.cr[:, i], color=COLORS["motor"], label="CR (arm, MuJoCo)")
         x.plot(mv.t * 1e3, mv.r[:, i], color=COLORS["command"], ls="--", label="R (command)")
         if ref is not None:
@@ -467,6 +468,9 @@ def add_run_arguments(parser) -> None:
 
 def _resolve(args) -> tuple[ParamSet, float, list | None]:
     (p,) = apply_set_arguments(args.set, param_set(args.params))
+    if p.v("DELT") != param_set(args.params).v("DELT"):
+        raise ParameterError("DELT", p.v("DELT"), f"{param_set(args.params).v('DELT'):g} here: it is the DSL replay's "
+                             f"RK4 step; the MuJoCo run steps at {MUJOCO_TIMESTEP:g} s (errata E000-R05)")
     load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     targets = parse_vector("--step", args.step, 3, lo=-10.0, hi=10.0, unit="inches")
     return p, load, targets
@@ -482,7 +486,8 @@ def run_cli(args) -> dict:
            "units": {"move_time_s": "s", "settle_time_s": "s", "overshoot": "in", "steady_state_error": "in",
                      "load": "oz·s²/in"}}
     if args.plots:
-        out["plots"] = [str(x) for x in plot_move(mv, Path(args.plots), "rectangular", f"load {load:g}")]
+        title = f"load {load:g}, {'gravity' if args.gravity else 'no gravity'}, {p.name} parameters"
+        out["plots"] = [str(x) for x in plot_move(mv, Path(args.plots), "rectangular", title)]
     if args.video:
         out["video"] = render_move(mv, args.video, p, load=load, gravity=args.gravity)
     return out
@@ -506,13 +511,16 @@ def summarize(out: dict) -> str:
 def add_critical_load_arguments(parser) -> None:
     _add_common(parser, with_load=False)
     parser.add_argument("--probes", type=int, default=1, help="parallel probes per bisection round (processes)")
+    parser.add_argument("--max-load", type=float, default=2.0,
+                        help="upper end of the search [oz·s²/in] (default 2.0; the text's parameters need 4)")
 
 
 def critical_load_cli(args) -> dict:
     p, _, targets = _resolve(args)
     if args.probes < 1 or args.probes > 64:
         raise ParameterError("--probes", args.probes, "an integer in [1, 64]")
-    res = critical_load(p, gravity=args.gravity, targets_in=targets, probes=args.probes)
+    hi = check_finite_number("--max-load", getattr(args, "max_load", 2.0), lo=0.0, hi=LOAD_MAX, lo_open=True)
+    res = critical_load(p, gravity=args.gravity, targets_in=targets, probes=args.probes, hi=hi)
     res["params"] = p.name
     return res
 

@@ -467,7 +467,7 @@ def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=Non
         crit += f" — overshoot counted on {', '.join(JOINTS[j] for j in joints)} only"
     if not res["failed_at_hi"]:
         return {"critical_load": None, "criterion": crit, "evaluations": res["evaluations"],
-                "wall_time_s": time.perf_counter() - t0, "note": f"no failure up to {hi}"}
+                "wall_time_s": time.perf_counter() - t0, "note": f"no failure up to {hi} (the search's upper end; CLI --max-load)"}
     return {"critical_load": round(0.5 * (res["lo"] + res["hi"]), 4), "bracket": [res["lo"], res["hi"]],
             "criterion": crit, "evaluations": res["evaluations"],
             "wall_time_s": time.perf_counter() - t0, "engine": engine, "params": p.name, "gravity": gravity}
@@ -579,7 +579,7 @@ def plot_move(mv: Move, out_dir: Path, stem: str, title: str, *, ref: Move | Non
     fig, ax = new_figure(3, 1, title=f"Phase plane (Ċ, ĊR, Ẋ vs CR) — {title}", figsize=(6.5, 7.5))
     for i, j in enumerate(JOINTS):
         x = ax[i, 0]
-        x.plot(mv.cr[:, i], mv.cdot[:, i], color=COLORS["model"], lw=0.8, label=f"C{i + 1}DT (model)")
+        x.plot(mv.cr[:, i], mv.cdot[:, i], color=COLORS["model"], lw=0.8, zorder=3, label=f"C{i + 1}DT (model)")
         x.plot(mv.cr[:, i], mv.crdot[:, i], color=COLORS["motor"], label=f"CR{i + 1}DT (arm, {eng})")
         x.plot(mv.cr[:, i], mv.xdot[:, i], color=COLORS["command"], ls="--", label=f"X{i + 1}DOT (commanded)")
         if ref is not None:
@@ -591,7 +591,7 @@ def plot_move(mv: Move, out_dir: Path, stem: str, title: str, *, ref: Move | Non
     fig, ax = new_figure(3, 1, title=f"Step response (C, CR, RR vs time) — {title}", figsize=(6.5, 7.5), sharex=True)
     for i, j in enumerate(JOINTS):
         x = ax[i, 0]
-        x.plot(mv.t, mv.c[:, i], color=COLORS["model"], lw=0.8, label=f"C{i + 1} (model)")
+        x.plot(mv.t, mv.c[:, i], color=COLORS["model"], lw=0.8, zorder=3, label=f"C{i + 1} (model)")
         x.plot(mv.t, mv.cr[:, i], color=COLORS["motor"], label=f"CR{i + 1} (arm, {eng})")
         x.plot(mv.t, mv.r[:, i], color=COLORS["command"], ls="--", label=f"RR{i + 1} (command)")
         if ref is not None:
@@ -1243,6 +1243,10 @@ def add_run_arguments(parser) -> None:
 
 def _resolve(args):
     (p,) = apply_set_arguments(args.set, param_set(args.params))
+    listing = p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5     # runs in the DSL replay only
+    if not listing and p.v("DELT") != param_set(args.params).v("DELT"):
+        raise ParameterError("DELT", p.v("DELT"), f"{param_set(args.params).v('DELT'):g} for a MuJoCo run: it is the DSL "
+                             f"replay's RK4 step (the listing's SIN(CR3) or lagged-coupling forms run there)")
     load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     delay3 = check_finite_number("--delay3", args.delay3, lo=0.0, hi=5.0)
     targets = parse_vector("--step", args.step, 3, lo=-3.0, hi=3.0, unit="rad")
@@ -1262,7 +1266,8 @@ def run_cli(args) -> dict:
                       "step": list(step_targets(p, targets)), **p.as_dict()},
            "metrics": metrics(mv), "units": UNITS}
     if args.plots:
-        out["plots"] = [str(x) for x in plot_move(mv, Path(args.plots), SYSTEM, f"load {load:g}")]
+        title = f"load {load:g}, {'gravity' if args.gravity else 'no gravity'}, {p.name} parameters"
+        out["plots"] = [str(x) for x in plot_move(mv, Path(args.plots), SYSTEM, title)]
     if args.video:
         out["video"] = render_move(mv, args.video, p, load=load, gravity=args.gravity)
     return out
@@ -1287,6 +1292,7 @@ def add_critical_load_arguments(parser) -> None:
     parser.add_argument("--criterion", default=None, help="overshoot (default) | carry (default with --gravity)")
     parser.add_argument("--joints", default="1,2,3", metavar="J[,J...]",
                         help="joints whose overshoot counts, JOINT1-3 (default 1,2,3; the text's criterion is 1)")
+    parser.add_argument("--max-load", type=float, default=0.4, help="upper end of the search [oz·s²/in] (default 0.4)")
 
 
 def critical_load_cli(args) -> dict:
@@ -1303,8 +1309,9 @@ def critical_load_cli(args) -> dict:
     if not joints or any(j not in (0, 1, 2) for j in joints):
         raise ParameterError("--joints", args.joints, "comma-separated joint numbers 1, 2, 3")
     engine = "reference" if (p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5) else "mujoco"
+    hi = check_finite_number("--max-load", getattr(args, "max_load", 0.4), lo=0.0, hi=LOAD_MAX, lo_open=True)
     res = critical_load(p, gravity=args.gravity, targets=targets, probes=args.probes, kind=kind, engine=engine,
-                        delay3=delay3, joints=joints)
+                        delay3=delay3, joints=joints, hi=hi)
     res.update(params=p.name, delay3=delay3, joints=[j + 1 for j in joints])
     return res
 
