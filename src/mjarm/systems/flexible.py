@@ -453,7 +453,12 @@ def clamped_frequency_at(model: mujoco.MjModel, hub_angle: float) -> float:
 
 
 def quintic(s):
-    s = np.clip(s, 0.0, 1.0)
+    """Rest-to-rest quintic (s³(10 − 15s + 6s²), its slope) of s clipped to [0, 1]; floats take a
+    scalar path (the controller calls it at every step), arrays np.clip."""
+    if isinstance(s, float):
+        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+    else:
+        s = np.clip(s, 0.0, 1.0)
     return s ** 3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2
 
 
@@ -480,14 +485,15 @@ class ShapedHubServo:
         self.drive = drive
         self.th0, self.th1, self.T = theta0, theta_star, move_time
         self.times, self.amps = zv_shaper(omega1, zeta1) if shaping else (np.array([0.0]), np.array([1.0]))
+        self._impulses = tuple((float(ti), float(ai)) for ti, ai in zip(self.times, self.amps))
         self.k_theta, self.k_c = k_theta, k_c
         self.P_hold = drive.p.pressure_for_torque(hold_torque)
 
     def reference(self, t):
         """Shaped hub reference (θ_ref, θ̇_ref) at time t."""
         pos, vel = 0.0, 0.0
-        for ti, ai in zip(self.times, self.amps):
-            s, ds = quintic((t - ti) / self.T)
+        for ti, ai in self._impulses:
+            s, ds = quintic((float(t) - ti) / self.T)
             pos += ai * s
             vel += ai * ds / self.T
         return self.th0 + (self.th1 - self.th0) * pos, (self.th1 - self.th0) * vel
