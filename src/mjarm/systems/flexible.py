@@ -771,10 +771,13 @@ def run_erls_twin(load_kg: float, *, kv: float, kp: float, target: float = 1.0, 
         d.qfrc_applied[:] = erls_twin_forces(me, th, thd, V, Vd)
         d.ctrl[0] = me.required_torque(th, thd, V, Vd, target, kv, kp)[0]
 
+    from ..sim import StateGuard
     n = int(round(duration / timestep))
     t, phi = np.empty(n + 1), np.empty(n + 1)
+    guard = StateGuard(f"{SYSTEM} (ERLS twin)", model, data)
     with control_callback(cb):
         for k in range(n + 1):
+            guard(k * timestep, max(k - 1, 0) * timestep)      # non-finite or MuJoCo-reset: stop, say when
             t[k], phi[k] = data.time, data.qpos[0] + data.qpos[1] / L
             if k < n:
                 mujoco.mj_step(model, data)
@@ -1602,17 +1605,22 @@ def locked_step_trace(current_mA: float, duration: float, timestep: float = TIME
     data = mujoco.MjData(model)
     drive = HydraulicServoDrive(model, params=hp, saturate=True)
     drive.reset(data, 0.0)
-    ts, Ps = [0.0], [0.0]
+    from ..sim import StateGuard
+    n = int(round(duration / timestep))
+    ts, Ps = np.zeros(n + 1), np.zeros(n + 1)
     hub = model.jnt_dofadr[model.joint("hub").id]
-    for k in range(int(round(duration / timestep))):
+    hub_q = model.jnt_qposadr[model.joint("hub").id]
+    guard = StateGuard(f"{SYSTEM} (locked hub)", model, data)
+    for k in range(n):
         data.qvel[hub] = 0.0            # the hub is locked: θ̇ = 0 exactly
         drive.apply(data, current_mA)
         mujoco.mj_step(model, data)
-        data.qpos[model.jnt_qposadr[model.joint("hub").id]] = 0.0
+        data.qpos[hub_q] = 0.0
         data.qvel[hub] = 0.0
-        ts.append(data.time)
-        Ps.append(drive.PL)
-    return np.array(ts), np.array(Ps)
+        guard((k + 1) * timestep, k * timestep)
+        ts[k + 1] = data.time
+        Ps[k + 1] = drive.PL
+    return ts, Ps
 
 
 @experiment(SYSTEM, "thesis_on_physical", title="The thesis controller on the physical MuJoCo arm",
