@@ -46,17 +46,16 @@ class JointEncoders:
 
     def angle(self, data, out: np.ndarray | None = None) -> np.ndarray:
         """θ = gear·q [rad]; into ``out`` (shape (n,) or (nsim, n)) without allocating when given."""
-        if out is None:
-            return data.qpos[..., self.qadr] * self.gear
-        np.take(data.qpos, self.qadr, axis=-1, out=out)
-        out *= self.gear
-        return out
+        return self._geared(data.qpos, self.qadr, out)
 
     def rate(self, data, out: np.ndarray | None = None) -> np.ndarray:
         """θ̇ = gear·q̇ [rad/s]; into ``out`` without allocating when given."""
+        return self._geared(data.qvel, self.dadr, out)
+
+    def _geared(self, arr, adr, out):
         if out is None:
-            return data.qvel[..., self.dadr] * self.gear
-        np.take(data.qvel, self.dadr, axis=-1, out=out)
+            return arr[..., adr] * self.gear
+        np.take(arr, adr, axis=-1, out=out)
         out *= self.gear
         return out
 
