@@ -106,7 +106,7 @@ def _lambdified_regressor():
     Y = tau.jacobian(sp.Matrix(a))
     y0 = tau.subs({ai: 0 for ai in a})
     args = (*s["q"], *s["qd"], *qrd, *qrdd, *[s["p"][n] for n in PARAMS])
-    return sp.lambdify(args, (y0, Y), "numpy", cse=True)
+    return sp.lambdify(args, list(y0) + list(Y), "math", cse=True)     # 3 + 12 floats (as _lambdified_mcg)
 
 
 class ArmDynamics:
@@ -127,6 +127,8 @@ class ArmDynamics:
         self._Y = None
         self._mcg_buf = np.empty(21)
         self._mcg_views = (self._mcg_buf[:9].reshape(3, 3), self._mcg_buf[9:18].reshape(3, 3), self._mcg_buf[18:])
+        self._y_buf = np.empty(3 + 3 * len(ADAPTIVE))
+        self._y_views = (self._y_buf[:3], self._y_buf[3:].reshape(3, len(ADAPTIVE)))
 
     def with_params(self, **changes) -> "ArmDynamics":
         return ArmDynamics({**self.params, **changes})
@@ -161,11 +163,13 @@ class ArmDynamics:
         return self._mcg_views
 
     def regressor_fast(self, q, qd, qrd, qrdd) -> tuple[np.ndarray, np.ndarray]:
-        """Same as :meth:`regressor`, from the symbolic Jacobian ∂τ_r/∂a (one lambdified call)."""
+        """Same as :meth:`regressor`, from the symbolic Jacobian ∂τ_r/∂a (one lambdified call).
+
+        Views of one buffer that the next call overwrites (as :meth:`mcg`)."""
         if self._Y is None:
             self._Y = _lambdified_regressor()
-        y0, Y = self._Y(*q, *qd, *qrd, *qrdd, *self._pv)
-        return np.asarray(y0, float).reshape(3), np.asarray(Y, float)
+        self._y_buf[:] = self._Y(*q, *qd, *qrd, *qrdd, *self._pv)
+        return self._y_views
 
     def regressor(self, q, qd, qrd, qrdd) -> tuple[np.ndarray, np.ndarray]:
         """Slotine-Li split M q̈_r + C q̇_r + G = Y0 + Y·a, a = (m3, Ixx3, Iyy3, Izz3) (eq. 80).
