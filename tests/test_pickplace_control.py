@@ -100,7 +100,9 @@ def test_cli_run_contract():
 
 @pytest.mark.parametrize("kw", [dict(controller="lqr"), dict(payload=-1), dict(payload="nan"), dict(cycles=0),
                                 dict(cycles=2.5), dict(cycles=1000), dict(law="magic"), dict(set="nope=1"),
-                                dict(set="Kp_pd=-1"), dict(set="n_beta=0")])
+                                dict(controller="pd", set="Kp_pd=-1"), dict(set="n_beta=0"),
+                                dict(controller="mct", set="Kp_pd=60"),       # another controller's gain: ignored
+                                dict(controller="adaptive", set="Kd_mct=5")])
 def test_cli_bad_values_raise_parameter_error(kw):
     with pytest.raises(ParameterError):
         pp.run_cli(_args(**kw))

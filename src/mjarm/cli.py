@@ -14,6 +14,7 @@ status 3, saying when and where.
 from __future__ import annotations
 
 import argparse
+import re
 import importlib
 import json
 import sys
@@ -23,6 +24,12 @@ from .results import jsonable
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse takes "-1e9" for an option (its negative-number pattern has no exponent): accept the
+        # exponent form too, so "--amplitude -1e9" reaches the range check like "--amplitude -1"
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
     def error(self, message):  # argparse's own errors: exit 2 with one line
         self.print_usage(sys.stderr)
         print(f"mjarm: error: {message}", file=sys.stderr)

@@ -28,7 +28,7 @@ import numpy as np
 from ..actuators import TorqueCommandMotorDrive, TorqueDrive
 from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
-from ..params import P, ParamSet, apply_set_arguments
+from ..params import P, ParamSet, assign_to_sets, parse_assignments
 from ..reference import pickplace as ref
 from ..reference import pickplace_motor as refm
 from ..reference.pickplace_dynamics import ADAPTIVE, ArmDynamics, composite_link3
@@ -150,6 +150,10 @@ E0_ROBUST = (np.array([1.0, 1.1, 2.0]), np.array([0.4, 0.4, 0.5]))
 Q_STAR = np.array([0.0, -math.pi / 2, 0.0])
 
 CONTROLLERS = ("pd", "ct", "mct", "robust", "adaptive")
+#: the GAINS each controller reads (make_controller); a --set of another controller's gain is refused
+GAINS_USED = {"pd": ("Kp_pd", "Kd_pd"), "ct": ("Kp_ct", "Kd_ct"), "mct": ("lambda_mct", "Kd_mct"),
+              "robust": ("lambda_mct", "Kd_mct"),
+              "adaptive": ("lambda_ad", "Kd_ad", "gamma1", "gamma2", "gamma3", "gamma4")}
 LAWS = ("printed", "textbook")
 DEFAULT_CYCLES = {"pd": 4, "ct": 6, "mct": 6, "robust": 6, "adaptive": 8}
 #: convergence bands (definition of convergence time, see :func:`convergence_time`)
@@ -1216,7 +1220,13 @@ def run_cli(args) -> dict:
         if len(gear) not in (1, 3):
             raise ParameterError("--gear", args.gear, "one ratio or three comma-separated (θ,α,β), each in (0, 1e4]")
         gear = [check_finite_number(n, x, lo=0.0, hi=1e4, lo_open=True) for n, x in zip(GEAR_NAMES, gear)]
-    p, gains, motor = apply_set_arguments(getattr(args, "set", None), PHYSICAL, GAINS, MOTOR)
+    sets = parse_assignments(getattr(args, "set", None))
+    for name, value in sets.items():
+        if name in GAINS and name not in GAINS_USED[ctrl]:
+            users = [c for c, names in GAINS_USED.items() if name in names]
+            raise ParameterError(name, value, f"one of {', '.join(GAINS_USED[ctrl])} with --controller {ctrl} "
+                                 f"({name} is a gain of {', '.join(users)})")
+    p, gains, motor = assign_to_sets(sets, PHYSICAL, GAINS, MOTOR)
     rn = run(ctrl, law=law, payload=payload, cycles=cycles, drive=drive, gear=gear, p=p, gains=gains, motor=motor)
     mot = motor_with_gears(gear, motor)
     out = {"system": SYSTEM,
