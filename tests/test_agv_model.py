@@ -243,3 +243,13 @@ def test_variants_random_voltages_no_warnings(trolley):
         mujoco.mj_step(model, data)
     assert all(w.number == 0 for w in data.warning)
     assert np.all(np.isfinite(data.qpos))
+
+
+def test_cli_unstable_run_exits_3_with_mujocos_own_words(capfd):
+    """A run MuJoCo flags (here a huge gain makes CTRL non-finite) exits 3 with one mjarm line that
+    carries MuJoCo's warning text; MuJoCo's own stderr line is not printed beside it."""
+    from mjarm.cli import main
+    assert main(["run", "agv", "--set", "Kcw=1e9"]) == 3
+    err = capfd.readouterr().err
+    assert "mjWARN_BADCTRL" in err and "(MuJoCo: Nan, Inf or huge value in CTRL" in err
+    assert not any(line.startswith("WARNING:") for line in err.splitlines())

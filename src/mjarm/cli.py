@@ -84,7 +84,9 @@ def main(argv=None) -> int:
         parser = build_parser()
         args = parser.parse_args(argv)
         if args.command in ("run", "critical-load"):
-            out = args._handler(args)
+            from .sim import mujoco_warnings_into_errors
+            with mujoco_warnings_into_errors():
+                out = args._handler(args)
             _print(out, getattr(args, "json", False), args._summary)
             return 0
         if args.command == "params":

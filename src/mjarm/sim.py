@@ -107,6 +107,23 @@ class Signal:
     unit: str = ""
 
 
+_MUJOCO_WARNINGS: list[str] = []
+
+
+@contextlib.contextmanager
+def mujoco_warnings_into_errors():
+    """Route MuJoCo's own warning text (e.g. "Nan, Inf or huge value in QACC at DOF 0 ...") into
+    :class:`NonFiniteStateError` messages instead of stderr, for the duration (the CLI's runs).
+    MuJoCo's handler is process-global; the previous one is restored on exit."""
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(_MUJOCO_WARNINGS.append)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+        _MUJOCO_WARNINGS.clear()
+
+
 def check_state(system: str, model, data, warn0, t_now: float, t_prev: float) -> None:
     """Raise if the state is non-finite or MuJoCo flagged (and auto-reset) a bad state.
 
@@ -120,9 +137,11 @@ def check_state(system: str, model, data, warn0, t_now: float, t_prev: float) ->
             raise NonFiniteStateError(system, t_now, f"data.{name}[{bad}] (last finite check at t = {t_prev:.6g} s)")
     for w, n0 in zip(_WARN, warn0):
         if data.warning[w].number > n0:
+            said = f" (MuJoCo: {_MUJOCO_WARNINGS[-1].strip()})" if _MUJOCO_WARNINGS else ""
             raise NonFiniteStateError(system, t_now,
                                       f"MuJoCo warning {mujoco.mjtWarning(w).name} (index {data.warning[w].lastinfo}), "
-                                      f"raised between t = {t_prev:.6g} s and t = {t_now:.6g} s; MuJoCo reset the state")
+                                      f"raised between t = {t_prev:.6g} s and t = {t_now:.6g} s; MuJoCo reset the "
+                                      f"state{said}")
 
 
 def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller | None, *,
