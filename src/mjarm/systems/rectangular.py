@@ -251,11 +251,15 @@ def run(p: ParamSet = AS_RUN, *, load: float = 0.0, gravity: bool = False, durat
     events = None
     if pickup:
         band_rad = MOVE_BAND_IN / r_in
+        err, inside = np.zeros(3), np.zeros(3, bool)     # per-step buffers
 
         def events(model, data):
-            if state["picked_at"] is None and np.all(np.abs(arm.encoders.angle(data) - targets_rad) < band_rad):
-                state["picked_at"] = data.time
-                arm.set_payload(pickup["load"])
+            if state["picked_at"] is None:
+                np.subtract(arm.encoders.angle(data, out=err), targets_rad, out=err)
+                np.less(np.abs(err, out=err), band_rad, out=inside)
+                if inside.all():
+                    state["picked_at"] = data.time
+                    arm.set_payload(pickup["load"])
     enc = arm.encoders
     to_in = r_in
     sig = {

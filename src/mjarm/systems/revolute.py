@@ -216,14 +216,17 @@ def step_targets(p: ParamSet, targets) -> np.ndarray:
     return np.array([p.v("REF1"), p.v("REF2"), p.v("REF3")] if targets is None else targets, float)
 
 
-def gravity_force(model: mujoco.MjModel, data: mujoco.MjData, g_si: float) -> np.ndarray:
+def gravity_force(model: mujoco.MjModel, data: mujoco.MjData, g_si: float, *, out: np.ndarray | None = None,
+                  jacp: np.ndarray | None = None) -> np.ndarray:
     """The generalized force of the bodies' weights at ``data.qpos`` [N·m] (nv,): Σ_b m_b (1 − gravcomp_b) J_bᵀ g,
     g = (0, 0, −g_si), J_b the Jacobian of body b's centre of mass (refreshes the kinematics of ``data``).
-    With the model's own gravity this is −qfrc_bias at rest (test ``test_mujoco_gravity_force_is_g2_g3_at_the_start_pose``)."""
+    With the model's own gravity this is −qfrc_bias at rest (test ``test_mujoco_gravity_force_is_g2_g3_at_the_start_pose``).
+    ``out`` (nv,) and ``jacp`` (3, nv): buffers for the per-step caller."""
     mujoco.mj_kinematics(model, data)
     mujoco.mj_comPos(model, data)
-    out = np.zeros(model.nv)
-    jacp = np.zeros((3, model.nv))
+    out = np.zeros(model.nv) if out is None else out
+    out[:] = 0.0
+    jacp = np.zeros((3, model.nv)) if jacp is None else jacp
     for b in range(1, model.nbody):
         w = model.body_mass[b] * (1.0 - model.body_gravcomp[b])
         if w > 0.0:
@@ -249,10 +252,14 @@ def _gravity_hypothesis(arm: Arm, data: mujoco.MjData, p: ParamSet, gravity_torq
     dof = [int(m.jnt_dofadr[m.actuator_trnid[m.actuator(a).id, 0]]) for a in ACTUATORS]
     idx = np.array([dof[j] for j in flip])
     scratch = mujoco.MjData(m)
+    force, jacp, flipped = np.zeros(m.nv), np.zeros((3, m.nv)), np.zeros(idx.size)
 
     def update(m_, d_):
         scratch.qpos[:] = d_.qpos
-        d_.qfrc_applied[idx] = -2.0 * gravity_force(m_, scratch, g_si)[idx]
+        gravity_force(m_, scratch, g_si, out=force, jacp=jacp)
+        np.take(force, idx, out=flipped)
+        np.multiply(flipped, -2.0, out=flipped)
+        d_.qfrc_applied[idx] = flipped
     update(m, data)
     return update
 
