@@ -35,7 +35,7 @@ from ..params import P, ParamSet
 from ..reference import agv as ref
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
-from ..sim import Signal, simulate
+from ..sim import Signal, StateGuard, simulate
 
 SRC = "seed 004"
 SYSTEM = "agv"
@@ -193,8 +193,10 @@ def build_model(ps: ParamSet = PUBLISHED, **kw) -> tuple[mujoco.MjModel, mujoco.
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     # settle vertically on the soft contacts before t = 0 (then restart the clock)
+    guard = StateGuard(SYSTEM + " (settling on the contacts)", model, data)
     for _ in range(int(0.3 / model.opt.timestep)):
         mujoco.mj_step(model, data)
+    guard(0.3, 0.0)
     data.qvel[:] = 0.0
     data.act[:] = 0.0
     data.time = 0.0

@@ -34,7 +34,7 @@ from ..reference import pickplace_motor as refm
 from ..reference.pickplace_dynamics import ADAPTIVE, ArmDynamics, composite_link3
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
-from ..sim import Signal, simulate
+from ..sim import Signal, StateGuard, simulate
 from . import rectangular as _seed000
 
 SYSTEM = "pickplace"
@@ -1157,7 +1157,9 @@ def single_joint_check(h: float = 1e-3, *, duration: float = 1.0, q23=(2.0, 1.0)
     steps = int(round(duration / h))
     got = np.empty((steps + 1, 3))
     tau = np.zeros(3)
+    guard = StateGuard(SYSTEM, model, data)
     for k in range(steps + 1):
+        guard(k * h, max(k - 1, 0) * h)
         got[k] = data.qpos[0], data.qvel[0], data.act[drv.act_adr[0]] * drv.motor.inv_scale[0]
         if k == steps:
             break

@@ -28,7 +28,7 @@ from ..moves import parse_vector, threshold_search
 from ..params import P, ParamSet, apply_set_arguments
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
-from ..sim import Signal, simulate
+from ..sim import Signal, StateGuard, simulate
 
 SYSTEM = "rectangular"
 SOURCE = "seed 000 (Kalogiros 1987, NPS thesis)"
@@ -881,9 +881,11 @@ def current_step_error(p: ParamSet, *, integrator: str = "euler", timestep: floa
     worst = 0.0
     tau = p.si("L") / p.si("R")
     i_ss = volts / p.si("R")
+    guard = StateGuard(SYSTEM, m, d)
     for k in range(n):
         drive.apply(d, u)
         mujoco.mj_step(m, d)
+        guard((k + 1) * timestep, k * timestep)     # max() would silently skip a NaN error
         exact = i_ss * (1.0 - np.exp(-d.time / tau))
         worst = max(worst, abs(drive.current(d)[0] - exact) / i_ss)
     return float(worst)
