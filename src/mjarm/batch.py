@@ -428,7 +428,7 @@ class RectangularBatch:
                 if bad:
                     res.failed.update(bad)
                     deactivate(list(bad))
-                steps[active] += 1
+                steps += active                      # no temporary (bool adds as 0/1)
             if nsteps % record_every and active.any():       # simulate()'s check after the loop
                 bad = check_state(bd, warn0, np.flatnonzero(active), self.SYSTEM, t_start + nsteps * h, t_prev)
                 if bad:
@@ -958,7 +958,7 @@ class RevoluteBatch:
                 if bad:
                     res.failed.update(bad)
                     deactivate(list(bad))
-                steps[active] += 1
+                steps += active                      # no temporary (bool adds as 0/1)
             if active.any():                      # simulate()'s check after the loop
                 bad = check_state(bd, warn0, np.flatnonzero(active), self.SYSTEM, t_start + nsteps * h, t_prev)
                 if bad:

@@ -119,7 +119,7 @@ class HydraulicServoDrive:
 
     def apply(self, data: mujoco.MjData, current_mA) -> None:
         """Set the valve current [mA] for the coming step; advance P_L to t + h; write the torque."""
-        I = float(np.asarray(current_mA).reshape(-1)[0])
+        I = float(current_mA) if isinstance(current_mA, float) else float(np.asarray(current_mA).reshape(-1)[0])
         if self.saturate:
             I = max(-self.p.I_max, min(self.p.I_max, I))
         self.current = I
