@@ -359,3 +359,20 @@ def test_non_finite_cross_validation_is_a_failure_and_wins_over_finite_runs():
     assert out["big"]["within"] is False and out["big"]["max_error"] == 3e-6
     ok = crossval_summary([exps[0], exps[2]])["s"]["chk"]
     assert ok["within"] is True and ok["max_error"] == 2e-9 and "non_finite" not in ok
+
+
+def test_an_explained_value_must_be_stated_in_its_erratum():
+    """An ``explained`` comparison's value has to appear in its erratum's section (2-5 significant
+    digits, ms/%/exponent forms, either minus sign), so an erratum that no longer matches the code is
+    listed as a problem; flags 0/1 are not checked."""
+    from mjarm.report import errata_sections, erratum_states_value
+    doc = {"file": "x.md", "ids": {}, "text": "# t\n\n## X-01: a\nours 381.5 ms, a gain of −2.51e-3 and 4.735·10⁻⁴.\n\n"
+                                                  "## X-02: b\nnothing numeric here\n"}
+    sec = errata_sections([doc])
+    assert set(sec) == {"X-01", "X-02"} and "381.5" in sec["X-01"] and "381.5" not in sec["X-02"]
+    assert erratum_states_value(sec["X-01"], 0.38149999)          # printed in ms
+    assert erratum_states_value(sec["X-01"], -0.0025100)          # exponent form, typographic minus
+    assert erratum_states_value(sec["X-01"], 4.7352e-4)           # ·10⁻⁴
+    assert not erratum_states_value(sec["X-01"], 0.4215)          # a value the erratum does not state
+    assert not erratum_states_value(sec["X-02"], 381.5)
+    assert erratum_states_value(sec["X-02"], 1.0) and erratum_states_value(sec["X-02"], None)

@@ -35,6 +35,7 @@ import datetime as _dt
 import fnmatch
 import html
 import io
+import itertools
 import json
 import math
 import os
@@ -329,6 +330,55 @@ def load_errata(directory: Path | None = None) -> list[dict]:
     return out
 
 
+def errata_sections(errata: list[dict]) -> dict[str, str]:
+    """``{id: text of its section}`` (from its ``## <ID>: title`` heading to the next ``## ``)."""
+    out = {}
+    for doc in errata:
+        cur, lines = None, []
+        for line in doc["text"].splitlines() + ["## "]:
+            if line.startswith("## "):
+                if cur is not None:
+                    out[cur] = "\n".join(lines)
+                m = _ERRATA_HEADING.match(line)
+                cur, lines = (m.group(1) if m else None), [line]
+            elif cur is not None:
+                lines.append(line)
+    return out
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _renderings(value: float) -> set[str]:
+    """How an erratum may print ``value``: 2-5 significant digits, fixed or exponent form, as is or
+    ×1e3 / ×1e-3 / ×100 (ms, mm, %), with an ASCII or a typographic minus."""
+    out = set()
+    for scale, tie in itertools.product((1.0, 1e3, 1e-3, 100.0, 1e6), (1.0, 1.0 + 1e-12, 1.0 - 1e-12)):
+        x = value * scale * tie                    # tie: 311.25 may be printed 311.3 or 311.2
+        for d in (2, 3, 4, 5):
+            g = f"{x:.{d}g}"
+            e = f"{x:.{d - 1}e}"
+            mant, _, exp = e.partition("e")
+            sup = str(int(exp)).translate(_SUPERSCRIPT)
+            out |= {g, f"{mant}e{int(exp)}", f"{mant}·10{sup}"}
+        for d in (1, 2, 3, 4, 5):
+            out |= {f"{x:.{d}f}", f"{x:.{d}f}".rstrip("0").rstrip(".")}
+    keep = 1 if float(value).is_integer() else 2          # "3 A" states 3; a lone digit does not state 0.3
+    out = {r for r in out if sum(ch.isdigit() for ch in r) >= keep and r.strip("-0.") != ""}
+    return out | {r.replace("-", "−") for r in out}
+
+
+def erratum_states_value(section: str, value) -> bool:
+    """Whether the erratum's text prints mjarm's ``value`` (to 2-5 significant digits, in a common
+    scaling); flags (0, 1) and non-numbers are not checked."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value in (0.0, 1.0):
+        return True
+    text = section.replace("\u2009", "").replace("\u202f", "")
+    # a whole number in the text: "0.21" does not state 0.215, nor "3" 13 or 0.3
+    alternatives = "|".join(re.escape(r) for r in sorted(_renderings(float(value)), key=len, reverse=True))
+    return re.search(rf"(?<![\d.])(?:{alternatives})(?!\.?\d)", text) is not None
+
+
 def _relocate(path: str, out_dir: Path, system: str, t_start: float, problems: list, what: str) -> str:
     """Path of a produced file relative to ``out_dir`` (copying it in when it was written elsewhere)."""
     p = Path(path)
@@ -369,6 +419,8 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
                    jobs: int, only: str | None, video: bool, import_errors: dict, errata: list) -> dict:
     """Assemble the ``results.json`` document from the worker payloads (deterministic order)."""
     errata_ids = {eid for doc in errata for eid in doc["ids"]}
+    sections = errata_sections(errata)
+    unstated: list[str] = []
     entries, experiments, crashed, problems = [], [], [], []
     counts = {s: 0 for s in STATUSES}
     seen = {}
@@ -392,6 +444,9 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
                 problems.append(f"{entry['id']}: unknown status {st!r} (allowed: {', '.join(STATUSES)})")
             if st == "explained" and entry["errata"] not in errata_ids:
                 dangling[entry["errata"]].append(entry["id"])
+            elif st == "explained" and not erratum_states_value(sections.get(entry["errata"], ""), entry["value"]):
+                unstated.append(f"{entry['errata']} explains {entry['id']} but does not state mjarm's value "
+                                f"{entry['value']:.4g} {entry['unit'] or ''}: the erratum is stale or incomplete")
             if entry["id"] in seen:
                 problems.append(f"comparison id {entry['id']} produced by both {seen[entry['id']]} and {e.id}")
             seen[entry["id"]] = e.id
@@ -412,6 +467,7 @@ def build_document(exps, runs: dict, out_dir: Path, *, t_start: float, total_s: 
                    crossval=res["crossval"], metrics=res["metrics"], notes=res["notes"], miss=run["miss"],
                    log=run["log"])
         experiments.append(rec)
+    problems.extend(unstated)
     for eid, cids in sorted(dangling.items(), key=lambda kv: str(kv[0])):
         problems.append(f"errata {eid!r}, cited as the explanation of {len(cids)} quantit"
                         f"{'y' if len(cids) == 1 else 'ies'} ({', '.join(cids)}), is defined by no "
