@@ -287,10 +287,12 @@ def test_state_guard_large_finite_values_and_warnings():
     arm = R.build(R.AS_RUN)
     m, d = arm.model, mujoco.MjData(arm.model)
     guard = StateGuard("rectangular", m, d)
+    import warnings
     d.qvel[:] = 1e308                                # sum overflows to inf, every element finite
-    with np.errstate(over="ignore"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")               # no numpy RuntimeWarning either
         guard(0.0, 0.0)
-    with np.errstate(all="raise"):                   # a caller's strict errstate does not leak out either
+    with np.errstate(all="raise"):                   # a caller's strict errstate does not leak out
         guard(0.0, 0.0)
     d.qvel[:] = 0.0
     d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number += 1
@@ -369,3 +371,21 @@ def test_cli_exit_codes(capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out) >= {"system", "params", "metrics", "units"}
     assert len(out["metrics"]["settle_time_s"]) == 3
+
+
+def test_cli_warning_routing_keeps_other_mujoco_warnings_on_stderr(capfd):
+    """Under mujoco_warnings_into_errors only the bad-state texts are held for the error message; any
+    other MuJoCo warning (here the arena running full) is still printed, and the old handler returns."""
+    from mjarm.sim import mujoco_warnings_into_errors
+    xml = ('<mujoco><size memory="12K"/><worldbody>'
+           + "".join(f'<body pos="0 0 {0.1 * i}"><freejoint/><geom size=".1"/></body>' for i in range(10))
+           + "</worldbody></mujoco>")
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    before = mujoco.get_mju_user_warning()
+    with mujoco_warnings_into_errors():
+        for _ in range(5):
+            mujoco.mj_step(m, d)
+    assert mujoco.get_mju_user_warning() is before
+    assert d.warning[mujoco.mjtWarning.mjWARN_CNSTRFULL].number > 0
+    assert "WARNING: Insufficient arena memory" in capfd.readouterr().err

@@ -376,3 +376,10 @@ def test_an_explained_value_must_be_stated_in_its_erratum():
     assert not erratum_states_value(sec["X-01"], 0.4215)          # a value the erratum does not state
     assert not erratum_states_value(sec["X-02"], 381.5)
     assert erratum_states_value(sec["X-02"], 1.0) and erratum_states_value(sec["X-02"], None)
+    # no chance matches: a one-digit rendering, another number's digits, a sign, a rounding carry
+    assert not erratum_states_value("a grid step of 0.01 deg", 9.7174)
+    assert not erratum_states_value("ratio 0.01", 12.0) and erratum_states_value("3 A", 3.0)
+    assert not erratum_states_value("13 A, 3.5 A", 3.0) and not erratum_states_value("0.215 rad", 0.21)
+    assert not erratum_states_value("at κ = 10", 9.7174) and not erratum_states_value("−2.5", 2.5)
+    assert erratum_states_value("λ1 = 1.8751041", 1.8751041) and erratum_states_value("4.7 × 10⁻⁴", 4.7e-4)
+    assert erratum_states_value("apart by 0.03 N·m", 0.030000000000001137)

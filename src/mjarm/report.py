@@ -349,34 +349,48 @@ def errata_sections(errata: list[dict]) -> dict[str, str]:
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
+def _significant_digits(rendering: str) -> int:
+    """Significant digits of a printed number ("0.0120" -> 3, "5.1e-6" -> 2, "0.01" -> 1)."""
+    mant = re.split(r"[eE]|·10|×", rendering)[0].lstrip("-−")
+    return len(mant.replace(".", "").lstrip("0"))
+
+
 def _renderings(value: float) -> set[str]:
-    """How an erratum may print ``value``: 2-5 significant digits, fixed or exponent form, as is or
-    ×1e3 / ×1e-3 / ×100 (ms, mm, %), with an ASCII or a typographic minus."""
+    """How an erratum may print ``value``: 2-8 significant digits (whole numbers: any), fixed or
+    exponent form (e-6, e-06, ·10⁻⁶, × 10⁻⁶), as is or ×1e3 / ×1e-3 / ×100 / ×1e6 (ms, mm, %, µ), with
+    an ASCII or a typographic minus; ties rounded either way (311.25 as 311.2 or 311.3)."""
     out = set()
     for scale, tie in itertools.product((1.0, 1e3, 1e-3, 100.0, 1e6), (1.0, 1.0 + 1e-12, 1.0 - 1e-12)):
-        x = value * scale * tie                    # tie: 311.25 may be printed 311.3 or 311.2
-        for d in (2, 3, 4, 5):
-            g = f"{x:.{d}g}"
-            e = f"{x:.{d - 1}e}"
-            mant, _, exp = e.partition("e")
-            sup = str(int(exp)).translate(_SUPERSCRIPT)
-            out |= {g, f"{mant}e{int(exp)}", f"{mant}·10{sup}"}
-        for d in (1, 2, 3, 4, 5):
-            out |= {f"{x:.{d}f}", f"{x:.{d}f}".rstrip("0").rstrip(".")}
-    keep = 1 if float(value).is_integer() else 2          # "3 A" states 3; a lone digit does not state 0.3
-    out = {r for r in out if sum(ch.isdigit() for ch in r) >= keep and r.strip("-0.") != ""}
+        x = value * scale * tie
+        here = set()
+        for d in range(2, 9):
+            mant, _, exp = f"{x:.{d - 1}e}".partition("e")
+            n = int(exp)
+            sup = str(n).translate(_SUPERSCRIPT)
+            here |= {f"{x:.{d}g}", f"{mant}e{n}", f"{mant}e{n:+03d}".replace("+", ""), f"{mant}E{n}",
+                     f"{mant}·10{sup}", f"{mant} × 10{sup}", f"{mant}×10{sup}"}
+        for d in range(1, 9):
+            here |= {f"{x:.{d}f}", f"{x:.{d}f}".rstrip("0").rstrip(".")}
+        if len(f"{abs(x):.0f}") == len(str(int(abs(x)))):      # "97" for 97.2, not "10" for 9.7
+            here.add(f"{x:.0f}")
+        # "3 A" states 3 (a whole number as is); otherwise two significant digits at least:
+        # "0.01" does not state 0.0097, nor "0.01" 12 ms
+        exact1 = math.isclose(float(f"{x:.1g}"), x, rel_tol=1e-9)        # 0.03 is one digit
+        need = 1 if (scale == 1.0 and float(value).is_integer()) or exact1 else 2
+        out |= {r for r in here if _significant_digits(r) >= need}
     return out | {r.replace("-", "−") for r in out}
 
 
 def erratum_states_value(section: str, value) -> bool:
-    """Whether the erratum's text prints mjarm's ``value`` (to 2-5 significant digits, in a common
-    scaling); flags (0, 1) and non-numbers are not checked."""
+    """Whether the erratum's text prints mjarm's ``value`` (:func:`_renderings`; a whole number of the
+    text, and a positive value not preceded by a minus); flags (0, 1) and non-numbers are not checked."""
     if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value in (0.0, 1.0):
         return True
     text = section.replace("\u2009", "").replace("\u202f", "")
-    # a whole number in the text: "0.21" does not state 0.215, nor "3" 13 or 0.3
     alternatives = "|".join(re.escape(r) for r in sorted(_renderings(float(value)), key=len, reverse=True))
-    return re.search(rf"(?<![\d.])(?:{alternatives})(?!\.?\d)", text) is not None
+    before = r"(?<![\d.])" if value < 0 else r"(?<![\d.\-−])"
+    # whole numbers of the text: "0.215" does not state 0.21, nor "13" 3, nor "3.5" 3
+    return re.search(rf"{before}(?:{alternatives})(?![\d]|\.\d)", text) is not None
 
 
 def _relocate(path: str, out_dir: Path, system: str, t_start: float, problems: list, what: str) -> str:

@@ -25,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import sys
 from collections.abc import Callable
 from typing import Protocol
 
@@ -43,7 +44,7 @@ class StateGuard:
     The fast path sums each state vector once (a sum is finite iff every element is, unless finite
     values overflow it, which only sends the check to the full test) and reads the live warning
     counters; anything suspicious goes to :func:`check_state`, which raises with the details.
-    About 5 µs instead of 15 µs a check (rectangular arm, 2026-12-20)."""
+    About 6 µs instead of 15 µs a check (rectangular arm, 2026-12-20)."""
 
     __slots__ = ("system", "model", "data", "_arrays", "_warn", "warn0")
 
@@ -55,13 +56,11 @@ class StateGuard:
 
     def __call__(self, t_now: float, t_prev: float) -> None:
         suspicious = False
-        try:
+        with np.errstate(over="ignore", invalid="ignore"):   # finite overflow, inf − inf: no warning, no raise
             for a in self._arrays:
                 if not math.isfinite(a.sum()):
                     suspicious = True
                     break
-        except FloatingPointError:      # a caller's np.errstate(over="raise") and a finite overflow
-            suspicious = True
         if not suspicious:
             for w, n0 in zip(self._warn, self.warn0):
                 if w.number > n0:
@@ -108,20 +107,44 @@ class Signal:
 
 
 _MUJOCO_WARNINGS: list[str] = []
+#: the words MuJoCo's text uses for the warnings check_state turns into errors
+_WARN_WORD = {mujoco.mjtWarning.mjWARN_BADQACC: "QACC", mujoco.mjtWarning.mjWARN_BADQPOS: "QPOS",
+              mujoco.mjtWarning.mjWARN_BADQVEL: "QVEL", mujoco.mjtWarning.mjWARN_BADCTRL: "CTRL"}
+
+
+def _mujoco_warning(text: str) -> None:
+    """Handler: a bad-state warning (which check_state reports) is kept for its error message; any
+    other MuJoCo warning (arena full, ...) is printed to stderr at once, as MuJoCo would."""
+    if any(f" {word} " in f" {text} " for word in _WARN_WORD.values()):
+        _MUJOCO_WARNINGS.append(text)
+    else:
+        print(f"WARNING: {text.strip()}", file=sys.stderr)
 
 
 @contextlib.contextmanager
 def mujoco_warnings_into_errors():
-    """Route MuJoCo's own warning text (e.g. "Nan, Inf or huge value in QACC at DOF 0 ...") into
-    :class:`NonFiniteStateError` messages instead of stderr, for the duration (the CLI's runs).
+    """Route MuJoCo's bad-state warning text (e.g. "Nan, Inf or huge value in QACC at DOF 0 ...") into
+    :class:`NonFiniteStateError` messages instead of a separate stderr line, for the duration (the CLI's
+    runs); other warnings still go to stderr, and a kept one no error used is printed on exit.
     MuJoCo's handler is process-global; the previous one is restored on exit."""
     previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(_MUJOCO_WARNINGS.append)
+    mujoco.set_mju_user_warning(_mujoco_warning)
     try:
         yield
     finally:
         mujoco.set_mju_user_warning(previous)
+        for text in _MUJOCO_WARNINGS:
+            print(f"WARNING: {text.strip()}", file=sys.stderr)
         _MUJOCO_WARNINGS.clear()
+
+
+def _take_mujoco_warning(w) -> str:
+    """The kept MuJoCo text of warning ``w`` (removed from the list), or ''."""
+    word = _WARN_WORD.get(w, "")
+    for i in range(len(_MUJOCO_WARNINGS) - 1, -1, -1):
+        if f" {word} " in f" {_MUJOCO_WARNINGS[i]} ":
+            return _MUJOCO_WARNINGS.pop(i).strip()
+    return ""
 
 
 def check_state(system: str, model, data, warn0, t_now: float, t_prev: float) -> None:
@@ -137,7 +160,8 @@ def check_state(system: str, model, data, warn0, t_now: float, t_prev: float) ->
             raise NonFiniteStateError(system, t_now, f"data.{name}[{bad}] (last finite check at t = {t_prev:.6g} s)")
     for w, n0 in zip(_WARN, warn0):
         if data.warning[w].number > n0:
-            said = f" (MuJoCo: {_MUJOCO_WARNINGS[-1].strip()})" if _MUJOCO_WARNINGS else ""
+            text = _take_mujoco_warning(w)
+            said = f" (MuJoCo: {text})" if text else ""
             raise NonFiniteStateError(system, t_now,
                                       f"MuJoCo warning {mujoco.mjtWarning(w).name} (index {data.warning[w].lastinfo}), "
                                       f"raised between t = {t_prev:.6g} s and t = {t_now:.6g} s; MuJoCo reset the "
