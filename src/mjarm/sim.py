@@ -127,12 +127,10 @@ def mujoco_warnings_into_errors():
     :class:`NonFiniteStateError` messages instead of a separate stderr line, for the duration (the CLI's
     runs); other warnings still go to stderr, and a kept one no error used is printed on exit.
     MuJoCo's handler is process-global; the previous one is restored on exit."""
-    previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(_mujoco_warning)
     try:
-        yield
+        with _installed(mujoco.get_mju_user_warning, mujoco.set_mju_user_warning, _mujoco_warning):
+            yield
     finally:
-        mujoco.set_mju_user_warning(previous)
         for text in _MUJOCO_WARNINGS:
             print(f"WARNING: {text.strip()}", file=sys.stderr)
         _MUJOCO_WARNINGS.clear()
@@ -225,9 +223,16 @@ def control_callback(controller: Callable):
     MuJoCo calls it from inside ``mj_forward``: once per step under Euler/implicitfast, four times
     per step under RK4.  Not re-entrant across threads (the callback is process-global).
     """
-    old = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(controller)
+    with _installed(mujoco.get_mjcb_control, mujoco.set_mjcb_control, controller):
+        yield
+
+
+@contextlib.contextmanager
+def _installed(get, set_, fn):
+    """One of MuJoCo's process-global hooks set to ``fn`` for the duration, the previous one restored."""
+    old = get()
+    set_(fn)
     try:
         yield
     finally:
-        mujoco.set_mjcb_control(old)
+        set_(old)
