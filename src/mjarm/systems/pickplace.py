@@ -150,10 +150,23 @@ E0_ROBUST = (np.array([1.0, 1.1, 2.0]), np.array([0.4, 0.4, 0.5]))
 Q_STAR = np.array([0.0, -math.pi / 2, 0.0])
 
 CONTROLLERS = ("pd", "ct", "mct", "robust", "adaptive")
-#: the GAINS each controller reads (make_controller); a --set of another controller's gain is refused
-GAINS_USED = {"pd": ("Kp_pd", "Kd_pd"), "ct": ("Kp_ct", "Kd_ct"), "mct": ("lambda_mct", "Kd_mct"),
-              "robust": ("lambda_mct", "Kd_mct"),
-              "adaptive": ("lambda_ad", "Kd_ad", "gamma1", "gamma2", "gamma3", "gamma4")}
+#: which GAINS each controller's law reads, by the law's argument (section 8); the one table behind
+#: make_controller, reference_run and the CLI's refusal of another controller's gain
+CONTROLLER_GAINS = {"pd": {"kp": "Kp_pd", "kd": "Kd_pd"}, "ct": {"kp": "Kp_ct", "kd": "Kd_ct"},
+                    "mct": {"lam": "lambda_mct", "kd": "Kd_mct"}, "robust": {"lam": "lambda_mct", "kd": "Kd_mct"},
+                    "adaptive": {"lam": "lambda_ad", "kd": "Kd_ad",
+                                 "gammas": ("gamma1", "gamma2", "gamma3", "gamma4")}}
+
+
+def controller_gains(name: str, gains: ParamSet) -> dict:
+    """The law's keyword gains (SI) of controller ``name`` from ``gains`` (:data:`CONTROLLER_GAINS`)."""
+    return {arg: [gains.si(n) for n in key] if isinstance(key, tuple) else gains.si(key)
+            for arg, key in CONTROLLER_GAINS[name].items()}
+
+
+def gains_used(name: str) -> tuple[str, ...]:
+    """The GAINS names controller ``name`` reads."""
+    return tuple(n for key in CONTROLLER_GAINS[name].values() for n in (key if isinstance(key, tuple) else (key,)))
 LAWS = ("printed", "textbook")
 DEFAULT_CYCLES = {"pd": 4, "ct": 6, "mct": 6, "robust": 6, "adaptive": 8}
 #: convergence bands (definition of convergence time, see :func:`convergence_time`)
@@ -485,22 +498,19 @@ def make_controller(name: str, law: str, model, *, p: ParamSet = PHYSICAL, gains
             raise ParameterError("rotor_inertia", "given", "None for the robust and adaptive cases (their models are "
                                  "the source's wrong model / the regressor)")
         dyn = RotorAwareModel(dyn, rotor_inertia)
-    g = gains.si
+    k = controller_gains(name, gains)
     if name == "pd":
         target = Q_STAR if law == "printed" else ref.Q_START
-        return PDRegulator(model, dyn, target, kp=g("Kp_pd"), kd=g("Kd_pd"), gravity_comp=(law == "textbook"),
-                           drive=drive), E0_CT
+        return PDRegulator(model, dyn, target, **k, gravity_comp=(law == "textbook"), drive=drive), E0_CT
     if name == "ct":
         cls = PDPlus if law == "printed" else ComputedTorque
-        return cls(model, dyn, traj, kp=g("Kp_ct"), kd=g("Kd_ct"), drive=drive), E0_CT
+        return cls(model, dyn, traj, **k, drive=drive), E0_CT
     if name == "mct":
-        return SlotineLi(model, dyn, traj, lam=g("lambda_mct"), kd=g("Kd_mct"), drive=drive), E0_CT
+        return SlotineLi(model, dyn, traj, **k, drive=drive), E0_CT
     if name == "robust":
-        return SlotineLi(model, ArmDynamics(wrong_params(p)), traj, lam=g("lambda_mct"), kd=g("Kd_mct"),
-                         drive=drive), E0_ROBUST
+        return SlotineLi(model, ArmDynamics(wrong_params(p)), traj, **k, drive=drive), E0_ROBUST
     a0 = [WRONG_MODEL.si(n) for n in ADAPTIVE]      # start from the section-8.2.3 wrong model
-    return AdaptiveSlotineLi(model, dyn, traj, lam=g("lambda_ad"), kd=g("Kd_ad"),
-                             gammas=[g(f"gamma{k}") for k in range(1, 5)], a0=a0, drive=drive), E0_CT
+    return AdaptiveSlotineLi(model, dyn, traj, **k, a0=a0, drive=drive), E0_CT
 
 
 def run(controller: str = "mct", *, law: str = "printed", payload: float | None = None, cycles: int | None = None,
@@ -593,10 +603,7 @@ def reference_run(controller: str, law: str = "printed", *, plant: str = "derive
         raise ParameterError("plant", plant, "'derived' or 'printed'")
     traj = ref.Trajectory()
     e0, ed0 = E0_ROBUST if controller == "robust" else E0_CT
-    g = GAINS.si
-    gains = {"pd": dict(kp=g("Kp_pd"), kd=g("Kd_pd")), "ct": dict(kp=g("Kp_ct"), kd=g("Kd_ct")),
-             "mct": dict(lam=g("lambda_mct"), kd=g("Kd_mct")), "robust": dict(lam=g("lambda_mct"), kd=g("Kd_mct")),
-             "adaptive": dict(lam=g("lambda_ad"), kd=g("Kd_ad"), gammas=[g(f"gamma{k}") for k in range(1, 5)])}[controller]
+    gains = controller_gains(controller, GAINS)
     if controller == "pd":
         q_star = Q_STAR if law == "printed" else ref.Q_START
         q0, qd0 = q_star + e0, ed0
@@ -1224,9 +1231,9 @@ def run_cli(args) -> dict:
         gear = [check_finite_number(n, x, lo=0.0, hi=1e4, lo_open=True) for n, x in zip(GEAR_NAMES, gear)]
     sets = parse_assignments(getattr(args, "set", None))
     for name, value in sets.items():
-        if name in GAINS and name not in GAINS_USED[ctrl]:
-            users = [c for c, names in GAINS_USED.items() if name in names]
-            raise ParameterError(name, value, f"one of {', '.join(GAINS_USED[ctrl])} with --controller {ctrl} "
+        if name in GAINS and name not in gains_used(ctrl):
+            users = [c for c in CONTROLLERS if name in gains_used(c)]
+            raise ParameterError(name, value, f"one of {', '.join(gains_used(ctrl))} with --controller {ctrl} "
                                  f"({name} is a gain of {', '.join(users)})")
     p, gains, motor = assign_to_sets(sets, PHYSICAL, GAINS, MOTOR)
     rn = run(ctrl, law=law, payload=payload, cycles=cycles, drive=drive, gear=gear, p=p, gains=gains, motor=motor)
