@@ -161,3 +161,10 @@ def apply_set_arguments(items: list[str] | None, *sets: ParamSet) -> tuple[Param
     """The CLI's ``--set NAME=VALUE`` items (:func:`parse_assignments`) applied to ``sets``
     (:func:`assign_to_sets`): one call for every ``mjarm run SYSTEM``."""
     return assign_to_sets(parse_assignments(items), *sets)
+
+
+def refuse_override(p: ParamSet, base: ParamSet, name: str, why: str) -> None:
+    """ParameterError if ``--set`` changed ``name`` from ``base``'s value where it would have no effect
+    (``why`` says where it acts instead)."""
+    if p.v(name) != base.v(name):
+        raise ParameterError(name, p.v(name), f"{base.v(name):g} here: {why}")

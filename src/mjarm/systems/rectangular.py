@@ -25,7 +25,7 @@ from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
-from ..params import P, ParamSet, apply_set_arguments
+from ..params import P, ParamSet, apply_set_arguments, refuse_override
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
 from ..sim import Signal, StateGuard, simulate
@@ -35,6 +35,7 @@ SOURCE = "seed 000 (Kalogiros 1987, NPS thesis)"
 AXES = ("x", "y", "z")
 ACTUATORS = tuple(f"{a}_motor" for a in AXES)
 MASS = U.OZS2_PER_IN_KG
+CRITICAL_LOAD_HI = 2.0   # oz·s²/in: the bisection's upper end (2.4× the thesis' 0.83; the text's parameters need 4)
 LOAD_MAX = 100.0  # oz·s²/in: the largest payload any entry point accepts (0.83 is the critical load)
 INERTIA = U.OZINS2_KGM2
 
@@ -366,7 +367,7 @@ def _overshoots_reference(args) -> bool:
 
 
 def critical_load(p: ParamSet = AS_RUN, *, gravity: bool = False, targets_in=None, lo: float = 0.0,
-                  hi: float = 2.0, tol: float = 0.005, probes: int = 1, engine: str = "mujoco",
+                  hi: float = CRITICAL_LOAD_HI, tol: float = 0.005, probes: int = 1, engine: str = "mujoco",
                   duration: float = 0.12) -> dict:
     """Bisection (``probes`` > 1: a k-section, the probes of each round run in parallel processes).
 
@@ -471,10 +472,10 @@ def add_run_arguments(parser) -> None:
 
 
 def _resolve(args) -> tuple[ParamSet, float, list | None]:
-    (p,) = apply_set_arguments(args.set, param_set(args.params))
-    if p.v("DELT") != param_set(args.params).v("DELT"):
-        raise ParameterError("DELT", p.v("DELT"), f"{param_set(args.params).v('DELT'):g} here: it is the DSL replay's "
-                             f"RK4 step; the MuJoCo run steps at {MUJOCO_TIMESTEP:g} s (errata E000-R05)")
+    base = param_set(args.params)
+    (p,) = apply_set_arguments(args.set, base)
+    refuse_override(p, base, "DELT", f"the DSL replay's RK4 step; the MuJoCo run steps at {MUJOCO_TIMESTEP:g} s "
+                                     f"(errata E000-R05)")
     load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     targets = parse_vector("--step", args.step, 3, lo=-10.0, hi=10.0, unit="inches")
     return p, load, targets
@@ -515,15 +516,17 @@ def summarize(out: dict) -> str:
 def add_critical_load_arguments(parser) -> None:
     _add_common(parser, with_load=False)
     parser.add_argument("--probes", type=int, default=1, help="parallel probes per bisection round (processes)")
-    parser.add_argument("--max-load", type=float, default=2.0,
-                        help="upper end of the search [oz·s²/in] (default 2.0; the text's parameters need 4)")
+    parser.add_argument("--max-load", type=float, default=CRITICAL_LOAD_HI,
+                        help=f"upper end of the search [oz·s²/in] (default {CRITICAL_LOAD_HI:g}; the text's "
+                             f"parameters need 4)")
 
 
 def critical_load_cli(args) -> dict:
     p, _, targets = _resolve(args)
     if args.probes < 1 or args.probes > 64:
         raise ParameterError("--probes", args.probes, "an integer in [1, 64]")
-    hi = check_finite_number("--max-load", getattr(args, "max_load", 2.0), lo=0.0, hi=LOAD_MAX, lo_open=True)
+    hi = check_finite_number("--max-load", getattr(args, "max_load", CRITICAL_LOAD_HI), lo=0.0, hi=LOAD_MAX,
+                             lo_open=True)
     res = critical_load(p, gravity=args.gravity, targets_in=targets, probes=args.probes, hi=hi)
     res["params"] = p.name
     return res

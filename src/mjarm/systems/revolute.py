@@ -33,7 +33,7 @@ from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
-from ..params import P, ParamSet, apply_set_arguments
+from ..params import P, ParamSet, apply_set_arguments, refuse_override
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
 from ..sim import Signal, simulate
@@ -43,6 +43,7 @@ SOURCE = "seed 000 (Kalogiros 1987, NPS thesis)"
 JOINTS = ("waist", "shoulder", "elbow")
 ACTUATORS = tuple(f"{j}_motor" for j in JOINTS)
 MASS = U.OZS2_PER_IN_KG
+CRITICAL_LOAD_HI = 0.4   # oz·s²/in: the search's upper end (2.5× the thesis' 0.157; every published limit ≤ 0.215)
 LOAD_MAX = 10.0  # oz·s²/in: the largest payload any entry point accepts (0.157 is the critical load)
 INERTIA = U.OZINS2_KGM2
 POINT_INERTIA_SI = 1.0e-10   # kg·m², isotropic inertia given to every point mass (MuJoCo needs > 0)
@@ -144,7 +145,7 @@ def build_spec(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = Fa
     """
     load = check_finite_number("load", load, lo=0.0, hi=LOAD_MAX)
     timestep = check_finite_number("timestep", timestep, lo=1e-7, hi=1e-3)
-    if p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5:
+    if replay_only(p):
         raise ParameterError("params", p.name, "a mechanical parameter set (d23_sin = 0, coupling_previous = 0); "
                              "the listing's SIN(CR3)/lagged coupling runs in the reference only")
     spec = load_spec("revolute_arm", "scene.xml")
@@ -209,6 +210,12 @@ def command_fn(targets: np.ndarray, *, delay3: float = 0.0, disturbance: dict | 
             return base + amp
         return base
     return cmd
+
+
+def replay_only(p: ParamSet) -> bool:
+    """The listing's SIN(CR3) D22/D23 or its lagged coupling: not a mechanical arm, the DSL replay runs it
+    (errata E000-V02, V03)."""
+    return p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5
 
 
 def step_targets(p: ParamSet, targets) -> np.ndarray:
@@ -439,7 +446,7 @@ def _fails(args) -> bool:
 
 
 def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=None, lo: float = 0.0,
-                  hi: float = 0.4, tol: float = 0.002, probes: int = 2, engine: str = "mujoco",
+                  hi: float = CRITICAL_LOAD_HI, tol: float = 0.002, probes: int = 2, engine: str = "mujoco",
                   kind: str = "overshoot", duration: float | None = None, listing: dict | None = None,
                   delay3: float = 0.0, joints=(0, 1, 2), pool=None) -> dict:
     """k-section for the load where the run first fails the criterion (``kind``: "overshoot" or "carry").
@@ -1249,11 +1256,11 @@ def add_run_arguments(parser) -> None:
 
 
 def _resolve(args):
-    (p,) = apply_set_arguments(args.set, param_set(args.params))
-    listing = p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5     # runs in the DSL replay only
-    if not listing and p.v("DELT") != param_set(args.params).v("DELT"):
-        raise ParameterError("DELT", p.v("DELT"), f"{param_set(args.params).v('DELT'):g} for a MuJoCo run: it is the DSL "
-                             f"replay's RK4 step (the listing's SIN(CR3) or lagged-coupling forms run there)")
+    base = param_set(args.params)
+    (p,) = apply_set_arguments(args.set, base)
+    if not replay_only(p):
+        refuse_override(p, base, "DELT", "the DSL replay's RK4 step, which a MuJoCo run does not use (the listing's "
+                                         "SIN(CR3) or lagged-coupling forms run in the replay)")
     load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     delay3 = check_finite_number("--delay3", args.delay3, lo=0.0, hi=5.0)
     targets = parse_vector("--step", args.step, 3, lo=-3.0, hi=3.0, unit="rad")
@@ -1264,7 +1271,7 @@ def run_cli(args) -> dict:
     p, load, delay3, targets = _resolve(args)
     duration = args.duration if args.duration is not None else (1.0 if args.gravity else DURATION)
     duration = check_finite_number("--duration", duration, lo=0.01, hi=20.0)
-    if p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5:
+    if replay_only(p):
         mv = reference_run(p, load=load, gravity=args.gravity, duration=duration, targets=targets, delay3=delay3)
     else:
         mv = run(p, load=load, gravity=args.gravity, duration=duration, targets=targets, delay3=delay3)
@@ -1299,7 +1306,8 @@ def add_critical_load_arguments(parser) -> None:
     parser.add_argument("--criterion", default=None, help="overshoot (default) | carry (default with --gravity)")
     parser.add_argument("--joints", default="1,2,3", metavar="J[,J...]",
                         help="joints whose overshoot counts, JOINT1-3 (default 1,2,3; the text's criterion is 1)")
-    parser.add_argument("--max-load", type=float, default=0.4, help="upper end of the search [oz·s²/in] (default 0.4)")
+    parser.add_argument("--max-load", type=float, default=CRITICAL_LOAD_HI,
+                        help=f"upper end of the search [oz·s²/in] (default {CRITICAL_LOAD_HI:g})")
 
 
 def critical_load_cli(args) -> dict:
@@ -1315,8 +1323,9 @@ def critical_load_cli(args) -> dict:
         raise ParameterError("--joints", args.joints, "comma-separated joint numbers 1, 2, 3") from None
     if not joints or any(j not in (0, 1, 2) for j in joints):
         raise ParameterError("--joints", args.joints, "comma-separated joint numbers 1, 2, 3")
-    engine = "reference" if (p.v("d23_sin") > 0.5 or p.v("coupling_previous") > 0.5) else "mujoco"
-    hi = check_finite_number("--max-load", getattr(args, "max_load", 0.4), lo=0.0, hi=LOAD_MAX, lo_open=True)
+    engine = "reference" if replay_only(p) else "mujoco"
+    hi = check_finite_number("--max-load", getattr(args, "max_load", CRITICAL_LOAD_HI), lo=0.0, hi=LOAD_MAX,
+                             lo_open=True)
     res = critical_load(p, gravity=args.gravity, targets=targets, probes=args.probes, kind=kind, engine=engine,
                         delay3=delay3, joints=joints, hi=hi)
     res.update(params=p.name, delay3=delay3, joints=[j + 1 for j in joints])
