@@ -33,6 +33,7 @@ from ..reference import flexible_beam as eb
 from ..reference import flexible_erls as erls
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
+from ..sim import Signal, StateGuard, control_callback, simulate
 from .flexible_hydraulics import HydraulicParams, HydraulicServoDrive
 
 SYSTEM = "flexible"
@@ -585,7 +586,6 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
     else:
         raise ParameterError("controller", controller, "'thesis' or 'shaped'")
     from ..errors import NonFiniteStateError
-    from ..sim import Signal, simulate
     jac = np.zeros((3, model.nv))
     signals = {
         "tip": Signal(lambda m, d: np.array(tip_coordinates(m, d, jac)), "rad, rad/s, m, m/s, rad"),
@@ -758,7 +758,6 @@ def run_erls_twin(load_kg: float, *, kv: float, kp: float, target: float = 1.0, 
                   timestep: float = 0.001):
     """Thesis controller (ideal torque) on the MuJoCo twin, evaluated at every RK4 stage through
     ``mjcb_control`` (as the numpy reference evaluates it).  Returns (t, Φ) arrays."""
-    from ..sim import control_callback
     me = erls.ErlsModel(load_kg)
     model = erls_twin_spec(me, timestep=timestep).compile()
     data = mujoco.MjData(model)
@@ -771,7 +770,6 @@ def run_erls_twin(load_kg: float, *, kv: float, kp: float, target: float = 1.0, 
         d.qfrc_applied[:] = erls_twin_forces(me, th, thd, V, Vd)
         d.ctrl[0] = me.required_torque(th, thd, V, Vd, target, kv, kp)[0]
 
-    from ..sim import StateGuard
     n = int(round(duration / timestep))
     t, phi = np.empty(n + 1), np.empty(n + 1)
     guard = StateGuard(f"{SYSTEM} (ERLS twin)", model, data)
@@ -1605,7 +1603,6 @@ def locked_step_trace(current_mA: float, duration: float, timestep: float = TIME
     data = mujoco.MjData(model)
     drive = HydraulicServoDrive(model, params=hp, saturate=True)
     drive.reset(data, 0.0)
-    from ..sim import StateGuard
     n = int(round(duration / timestep))
     ts, Ps = np.zeros(n + 1), np.zeros(n + 1)
     hub = model.jnt_dofadr[model.joint("hub").id]
@@ -1704,6 +1701,12 @@ def exp_new_controller(ctx: ExperimentContext) -> ExperimentResult:
 # ---------------------------------------------------------------------------------------------
 # CLI
 # ---------------------------------------------------------------------------------------------
+#: the unit of every metric ``mjarm run flexible`` reports (thesis model, physical arm)
+METRIC_UNITS = {"max_required_torque": "N·m", "max_current": "mA", "max_phi_dot": "rad/s", "max_phi_ddot": "rad/s²",
+                "final_phi": "rad", "settling_time_2pct": "s", "diverged_at": "s", "max_torque": "N·m",
+                "settling_time_s": "s", "residual_after_move_rad": "rad", "overshoot_rad": "rad", "wall_time_s": "s"}
+
+
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--load", type=float, default=0.0, help="tip payload [kg] (thesis: 0, 2.115, 4.233)")
     p.add_argument("--target", type=float, default=1.0, help="desired tip (total) angle [rad]")
@@ -1774,7 +1777,7 @@ def run(args: argparse.Namespace) -> dict:
               "set": sets}
     if controller == "shaped":          # the thesis controller's gains and command do not apply
         params.update(kv=None, kp=None, input=None)
-    units = {"angle": "rad", "torque": "N·m", "current": "mA", "time": "s", "deflection": "m"}
+    units = {"angle": "rad", "torque": "N·m", "current": "mA", "time": "s", "deflection": "m", **METRIC_UNITS}
     t0 = time.perf_counter()
     if model == "thesis":
         if controller != "thesis":
@@ -1836,21 +1839,9 @@ def summarize(out: dict) -> str:
     lines = [f"flexible link ({p['model']} model, {p['controller']} controller), load {p['load_kg']:g} kg, "
              f"target {p['target_rad']:g} rad"]
     for k, v in m.items():
-        unit = _metric_unit(k)
+        unit = METRIC_UNITS.get(k, "")
         lines.append(f"  {k}: {v:.6g}{' ' + unit if unit else ''}" if isinstance(v, float) else f"  {k}: {v}")
     return "\n".join(lines)
-
-
-def _metric_unit(key: str) -> str:
-    """The unit of a ``mjarm run flexible`` metric, from its name (the JSON's ``units`` by quantity)."""
-    for suffix, unit in (("_s", "s"), ("_rad", "rad"), ("_m", "m"), ("_mA", "mA"), ("_2pct", "s")):
-        if key.endswith(suffix):
-            return unit
-    for part, unit in (("current", "mA"), ("torque", "N·m"), ("phi_ddot", "rad/s²"), ("phi_dot", "rad/s"),
-                       ("phi", "rad")):
-        if part in key:
-            return unit
-    return ""
 
 
 register_system(System(name=SYSTEM, title="Single flexible link on an electrohydraulic actuator (ERLS)",
