@@ -119,7 +119,7 @@ class CurveFollower:
         self._e, self._sq, self._tmp = z(), z(), z()
         self._kmh, self._kmh2 = z(), z()
         # sample buffers (_sample): encoder readings, estimator terms, the switching test
-        self._cr, self._crdot, self._b1, self._b2 = z(), z(), z(), z()
+        self._cr, self._crdot, self._b1, self._b2, self._b3 = z(), z(), z(), z(), z()
         bz = lambda: np.zeros(shape, bool)  # noqa: E731
         self._sw, self._sw2, self._newly, self._upd = bz(), bz(), bz(), bz()
         self._last_cmd = None
@@ -213,13 +213,11 @@ class CurveFollower:
         if n > 0:
             np.multiply(self._sq, self.a_k1, out=b2)                # Ẋ of the last step (eq. 3.14)
             sw, sw2 = self._sw, self._sw2
+            np.sign(self.cdot, out=b1)
+            np.equal(b1, np.sign(b2, out=self._b3), out=sw2)        # Ċ and Ẋ of the same sign ...
             np.abs(self.cdot, out=b1)
             np.abs(b2, out=b2)
-            np.greater(b1, b2, out=sw)                              # |Ċ| > |Ẋ| ...
-            np.multiply(self._sq, self.a_k1, out=b2)
-            np.sign(self.cdot, out=b1)
-            np.sign(b2, out=b2)
-            np.equal(b1, b2, out=sw2)                               # ... with the same sign
+            np.greater(b1, b2, out=sw)                              # ... and |Ċ| > |Ẋ|
             sw &= sw2
             np.logical_not(self.switched, out=self._newly)
             self._newly &= sw
