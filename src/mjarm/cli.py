@@ -14,9 +14,9 @@ status 3, saying when and where.
 from __future__ import annotations
 
 import argparse
-import re
 import importlib
 import json
+import re
 import sys
 
 from .errors import MjarmError, NonFiniteStateError, ParameterError

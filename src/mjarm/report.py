@@ -534,11 +534,11 @@ def crossval_summary(experiments: list[dict]) -> dict:
                      or (finite(err) and finite(cur["max_error"]) and err > cur["max_error"]))
             if worse:
                 tol = cv.get("tolerance")
-                entry = {"max_error": err if finite(err) else None, "tolerance": tol, "unit": cv.get("unit", ""),
-                         "within": (err <= tol) if finite(err) and finite(tol) else (False if not finite(err) else None),
-                         "experiment": rec["experiment"]}
-                if not finite(err):
-                    entry["non_finite"] = True
+                entry = {"max_error": None, "tolerance": tol, "unit": cv.get("unit", ""), "within": False,
+                         "experiment": rec["experiment"], "non_finite": True}
+                if finite(err):
+                    entry.update(max_error=err, within=(err <= tol) if finite(tol) else None)
+                    del entry["non_finite"]
                 out[rec["system"]][name] = entry
     return {k: dict(sorted(v.items())) for k, v in sorted(out.items())}
 

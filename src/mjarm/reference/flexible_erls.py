@@ -67,6 +67,8 @@ def plate_payload_moments(mass_kg: float, side_m: float = PLATE_SIDE_M,
     the form of FORM's XIL (errata E002-09)."""
     m, h, t = float(mass_kg), float(side_m), float(thickness_m)
     return m * t / 2.0, m * t * t / 3.0, m * h * h / 12.0
+
+
 DIVERGED = 1e3  # |θ|, |V|, |θ̇|, |V̇| beyond this (rad, m, rad/s, m/s): the run has diverged
 
 # 4-point Gauss-Legendre nodes/weights exactly as printed in IMSL DQG4 (App. B)

@@ -129,16 +129,18 @@ class _ObservedEncoders:
     """Duck-typed :class:`~mjarm.controllers.JointEncoders` reading the observation instead of MjData."""
 
     def angle(self, view, out=None):
-        if out is None:
-            return view.position
-        out[...] = view.position
-        return out
+        return _into(view.position, out)
 
     def rate(self, view, out=None):
-        if out is None:
-            return view.velocity
-        out[...] = view.velocity
-        return out
+        return _into(view.velocity, out)
+
+
+def _into(value, out):
+    """``value``, copied into ``out`` when given (the encoders' ``out=`` protocol)."""
+    if out is None:
+        return value
+    out[...] = value
+    return out
 
 
 class _HeldVoltage:
