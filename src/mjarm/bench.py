@@ -1,18 +1,119 @@
 """Per-step cost, measured in one process: raw ``mj_step``, the controlled step, a whole run, the reference.
 
-Same model, integrator (Euler) and timestep (10 µs) for the MuJoCo figures: the bare
-controller + ``mj_step`` loop, and ``rectangular.run`` itself (``mjarm.sim.simulate``: the state
-check and the recorder at every 250 µs sample included; per step from the difference of a
-2N-step and an N-step run, so building the model does not count).  The reference is the DSL
-replay (RK4 at DELT = 50 µs, numpy), reported per simulated second too since its step is 5× longer.
+Two parts.
+
+*The rectangular arm in detail* (:func:`measure`): same model, integrator (Euler) and timestep (10 µs)
+for the MuJoCo figures: the bare controller + ``mj_step`` loop, and ``rectangular.run`` itself
+(``mjarm.sim.simulate``: the state check and the recorder at every 250 µs sample included; per step
+from the difference of a 2N-step and an N-step run, so building the model does not count).  The
+reference is the DSL replay (RK4 at DELT = 50 µs, numpy), reported per simulated second too since its
+step is 5× longer.
+
+*Every system* (:func:`measure_case`): each system module registers ``bench`` (a function returning
+:class:`BenchCase` s) with its :class:`~mjarm.registry.System`; a case names the system's own
+controlled MuJoCo run and the independent reference its cross-validation compares it with.  Raw
+``mj_step`` on the same compiled model (zero controls, from its ``home`` keyframe if it has one), the
+whole controlled run per step, and both per simulated second: all from the difference of a 2T and a T
+run (best of ``repeats``), so set-up costs (compiling, static equilibria, lambdify) cancel.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class BenchCase:
+    """One system's timed pair: its controlled MuJoCo run and the reference it is cross-validated against.
+
+    ``model()`` compiles the model ``run`` steps (same timestep and options), for the raw ``mj_step``
+    figure; ``run(T)`` and ``reference(T)`` simulate ``T`` seconds and return anything.  ``reference`` is
+    ``None`` where the system's reference is not a time integration (say so in ``reference_what``).
+    """
+
+    system: str
+    name: str
+    run_what: str
+    model: Callable[[], mujoco.MjModel]
+    run: Callable[[float], object]
+    duration_s: float
+    reference_what: str
+    reference: Callable[[float], object] | None = None
+
+
+def _timed(fn, *args) -> float:
+    t0 = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t0
+
+
+def _difference(fn, T: float, repeats: int, what: str) -> float:
+    """Wall time of ``fn(2T)`` minus ``fn(T)`` [s] (each the best of ``repeats``, after one untimed call
+    that pays first-call costs: imports, lambdify, caches): the cost of T seconds without the set-up."""
+    from .errors import MjarmError
+    fn(T)
+    one, two = [], []
+    for _ in range(repeats):
+        one.append(_timed(fn, T))
+        two.append(_timed(fn, 2 * T))
+    diff = min(two) - min(one)
+    if not diff > 0.0:
+        raise MjarmError(f"bench: {what}: {2 * T:g} s took {min(two):.4f} s, not longer than {T:g} s "
+                         f"({min(one):.4f} s); the set-up dominates or the machine is busy, so the per-step "
+                         f"figure is not measurable (raise the case's duration_s)")
+    return diff
+
+
+def measure_case(case: BenchCase, *, repeats: int = 3) -> dict:
+    """Raw ``mj_step``, the controlled run and the reference, per step and per simulated second."""
+    m = case.model()
+    h = float(m.opt.timestep)
+    T = float(case.duration_s)
+    n = int(round(T / h))
+    d = mujoco.MjData(m)
+
+    def raw():
+        if m.nkey:
+            mujoco.mj_resetDataKeyframe(m, d, 0)
+        else:
+            mujoco.mj_resetData(m, d)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+        return (time.perf_counter() - t0) / n
+
+    raw_s = min(raw() for _ in range(repeats))
+    run_s = _difference(case.run, T, repeats, f"{case.system} / {case.name}, run") / n
+    out = {"system": case.system, "case": case.name, "run": case.run_what, "reference": case.reference_what,
+           "timestep_s": h, "simulated_s": T, "steps": n,
+           "raw_mj_step_us": raw_s * 1e6, "run_step_us": run_s * 1e6, "run_over_raw": run_s / raw_s,
+           "wall_s_per_simulated_s": {"mujoco_run": run_s * n / T, "reference": None},
+           "reference_over_mujoco_per_simulated_second": None}
+    if case.reference is not None:
+        ref_per_sim = _difference(case.reference, T, repeats, f"{case.system} / {case.name}, reference") / T
+        out["wall_s_per_simulated_s"]["reference"] = ref_per_sim
+        out["reference_over_mujoco_per_simulated_second"] = ref_per_sim / (run_s * n / T)
+    return out
+
+
+def system_cases(names=None) -> list[BenchCase]:
+    """The registered cases of ``names`` (default: every system), in registration order."""
+    from .errors import ParameterError
+    from .registry import SYSTEMS, load_all
+    load_all()
+    with_bench = [s for s in SYSTEMS.values() if s.bench is not None]
+    if names:
+        known = {s.name for s in with_bench}
+        for nm in names:
+            if nm not in known:
+                raise ParameterError("system", nm, ", ".join(sorted(known)))
+        with_bench = [s for s in with_bench if s.name in names]
+    return [c for s in with_bench for c in s.bench()]
 
 
 def _best(fn, repeats=3):
@@ -76,11 +177,45 @@ def measure(steps: int = 20000) -> dict:
             "critical_load_bracket": [crit.get("bracket"), crit2.get("bracket")], "steps": steps}
 
 
-def main(*, steps: int = 20000, as_json: bool = False) -> int:
-    r = measure(steps)
+def _fmt(x, spec):
+    return "—" if x is None else format(x, spec)
+
+
+def cases_table(rows: list[dict]) -> str:
+    head = (f"{'system / case':40s} {'h':>8s} {'raw mj_step':>12s} {'run/step':>10s} {'run/raw':>8s} "
+            f"{'MuJoCo s/s':>10s} {'ref s/s':>8s} {'ref/MuJoCo':>10s}")
+    lines = [head]
+    for r in rows:
+        w = r["wall_s_per_simulated_s"]
+        lines.append(f"{r['system'] + ' / ' + r['case']:40s} {r['timestep_s'] * 1e6:6.0f}µs "
+                     f"{r['raw_mj_step_us']:9.2f} µs {r['run_step_us']:7.2f} µs {r['run_over_raw']:7.2f}× "
+                     f"{w['mujoco_run']:10.3f} {_fmt(w['reference'], '8.3f')} "
+                     f"{_fmt(r['reference_over_mujoco_per_simulated_second'], '10.2f')}")
+    lines.append("(run = the system's whole controlled run per physics step; s/s = wall seconds per simulated "
+                 "second; ref = the independent reference it is cross-validated against)")
+    for r in rows:
+        lines.append(f"  {r['system']} / {r['case']}: {r['run']}; reference: {r['reference']}")
+    return "\n".join(lines)
+
+
+def main(*, steps: int = 20000, as_json: bool = False, systems=None, detail: bool | None = None) -> int:
+    """``mjarm bench``: the rectangular arm in detail (unless ``systems`` excludes it), then every system's case."""
+    cases = system_cases(systems)
+    if detail is None:
+        detail = not systems or "rectangular" in systems
+    rows = [measure_case(c) for c in cases]
+    r = measure(steps) if detail else None
     if as_json:
-        print(json.dumps(r, indent=2))
+        print(json.dumps({"rectangular_detail": r, "systems": rows}, indent=2))
         return 0
+    if r is not None:
+        _print_detail(r)
+        print()
+    print(cases_table(rows))
+    return 0
+
+
+def _print_detail(r: dict) -> None:
     print(f"raw mj_step            {r['raw_mj_step_us']:8.2f} µs/step  (rectangular arm, Euler, 10 µs)")
     print(f"controlled step        {r['controlled_step_us']:8.2f} µs/step  ratio {r['controlled_over_raw']:.2f}× raw")
     print(f"whole run (simulate)   {r['run_loop_step_us']:8.2f} µs/step  ratio {r['run_loop_over_raw']:.2f}× raw "
@@ -94,4 +229,3 @@ def main(*, steps: int = 20000, as_json: bool = False) -> int:
     print(f"critical-load bisection: {c['1 process']:.1f} s in 1 process, {c['2 probes in 2 processes']:.1f} s with 2 probes "
           f"(result {r['critical_load'][0]} {br[0]} / {r['critical_load'][1]} {br[1]}: the two searches' grids differ, "
           f"each bracket holds the threshold)")
-    return 0

@@ -66,8 +66,12 @@ def build_parser() -> argparse.ArgumentParser:
             sp.set_defaults(_main=mod.main)
         except (ImportError, AttributeError):  # pragma: no cover - optional module absent or incomplete
             sp.set_defaults(_main=None)
-    bench = sub.add_parser("bench", help="per-step cost: raw mj_step, controlled step, reference")
-    bench.add_argument("--steps", type=int, default=20000)
+    bench = sub.add_parser("bench", help="per-step cost: raw mj_step, controlled step, reference (every system)")
+    bench.add_argument("--steps", type=int, default=20000,
+                       help="steps of the rectangular arm's detailed figures (100 to 10000000)")
+    bench.add_argument("--system", action="append", default=None, metavar="NAME",
+                       help="only this system's case(s) (repeatable; default every system, and the "
+                            "rectangular detail when rectangular is included)")
     bench.add_argument("--json", action="store_true")
     return parser
 
@@ -98,7 +102,11 @@ def main(argv=None) -> int:
             return int(args._main(args))
         if args.command == "bench":
             from .bench import main as bench_main
-            return int(bench_main(steps=args.steps, as_json=args.json))
+            from .sim import mujoco_warnings_into_errors
+            if not 100 <= args.steps <= 10_000_000:
+                raise ParameterError("steps", args.steps, "100 to 10000000")
+            with mujoco_warnings_into_errors():
+                return int(bench_main(steps=args.steps, as_json=args.json, systems=args.system))
     except ParameterError as exc:
         print(f"mjarm: error: {exc}", file=sys.stderr)
         return 2

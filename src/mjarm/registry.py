@@ -50,6 +50,7 @@ class System:
     summarize: Callable | None = None       # (dict) -> str, the human summary
     add_critical_load_arguments: Callable | None = None
     critical_load: Callable | None = None   # (argparse.Namespace) -> dict
+    bench: Callable | None = None           # () -> list[mjarm.bench.BenchCase] (``mjarm bench``)
 
 
 EXPERIMENTS: dict[str, Experiment] = {}

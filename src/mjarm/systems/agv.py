@@ -1314,5 +1314,24 @@ def summarize(out: dict) -> str:
     return "\n".join(lines)
 
 
+def bench_cases():
+    """``mjarm bench``: controller 2's motor-speed step without friction (MuJoCo, wheels on the floor) vs the
+    linear closed loop (python-control), the pair the ``steps`` experiment cross-validates."""
+    from ..bench import BenchCase
+    ps = PUBLISHED
+    model = lambda: build_model(ps, friction=False)[0]      # noqa: E731
+    h = model().opt.timestep
+    d = derived(ps)
+    loop = ref.controller(2, Kcw=ps.si("Kcw")) * ref.motor_plant(Jt=d["J_straight"], Ra=d["Ra"], La=d["La"],
+                                                                 Kw=ps.si("Kw"), Km=ps.si("Km"))
+    return [BenchCase(SYSTEM, "speed step, controller 2", "continuous controller 2, dcmotor, contacts (run_loop)",
+                      model, lambda T: run_loop(ps, controller="2", reference=StepReference(1.0), duration=T,
+                                                friction=False), 0.5,
+                      "linear closed loop C2·P evaluated in closed (modal) form at every MuJoCo step "
+                      "(reference.agv.closed_loop_step, as linear_prediction)",
+                      lambda T: ref.closed_loop_step(loop, t_end=T, n=int(round(T / h)) + 1))]
+
+
 register_system(System(name=SYSTEM, title="Differential-drive AGV 'Agilino': geared motors, friction, velocity loop",
-                       source=SRC, add_run_arguments=add_run_arguments, run=run, summarize=summarize))
+                       source=SRC, add_run_arguments=add_run_arguments, run=run, summarize=summarize,
+                       bench=bench_cases))

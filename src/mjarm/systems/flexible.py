@@ -1844,5 +1844,26 @@ def summarize(out: dict) -> str:
     return "\n".join(lines)
 
 
+def bench_cases():
+    """``mjarm bench``: the physical arm under the shaped hub servo (hydraulic callback) and the ERLS twin
+    under the thesis controller vs the numpy ERLS program (the ``erls_twin`` cross-validation)."""
+    from ..bench import BenchCase
+    load = 2.115
+    me = erls.ErlsModel(load)
+    return [BenchCase(SYSTEM, "physical arm, shaped servo", f"{DEFAULT_N}-segment beam, {load} kg, servovalve + "
+                      f"pressure callback, shaped hub servo, Euler at {TIMESTEP * 1e3:g} ms (run_physical)",
+                      lambda: physical_model(load, timestep=TIMESTEP, beam=Beam.from_params(TABLE1, PROGRAM)),
+                      lambda T: run_physical(load, duration=T), 0.5,
+                      "none in time (the beam's reference is the Euler-Bernoulli frequency equation and statics)"),
+            BenchCase(SYSTEM, "ERLS twin, thesis controller", f"the program's 2-DOF model as bodies, {load} kg, "
+                      "Kv = Kp = 4, ideal torque, RK4 at 1 ms (run_erls_twin)",
+                      lambda: erls_twin_spec(me, timestep=0.001).compile(),
+                      lambda T: run_erls_twin(load, kv=4.0, kp=4.0, duration=T), 1.0,
+                      "the ERLS program in numpy, RK4 at 1 ms (reference.flexible_erls.simulate_thesis)",
+                      lambda T: erls.simulate_thesis(me, kv=4.0, kp=4.0, method="rk4", dt=0.001, hydraulics=False,
+                                                     duration=T))]
+
+
 register_system(System(name=SYSTEM, title="Single flexible link on an electrohydraulic actuator (ERLS)",
-                       source=SOURCE, add_run_arguments=add_run_arguments, run=run, summarize=summarize))
+                       source=SOURCE, add_run_arguments=add_run_arguments, run=run, summarize=summarize,
+                       bench=bench_cases))

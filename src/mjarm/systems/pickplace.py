@@ -1277,5 +1277,19 @@ def summarize(out: dict) -> str:
     return s
 
 
+def bench_cases():
+    """``mjarm bench``: the modified computed torque and the adaptive law (torque drive) in MuJoCo vs the
+    numpy RK4 of the same law on the sympy model (``reference_run``), part of a 5-s cycle."""
+    from ..bench import BenchCase
+    cases = []
+    for controller, what in (("mct", "modified computed torque (Slotine-Li)"), ("adaptive", "adaptive Slotine-Li")):
+        cases.append(BenchCase(SYSTEM, controller, f"{what}, ideal torque drive, RK4 at 1 ms (run)",
+                               lambda: build(PHYSICAL, timestep=1e-3),
+                               lambda T, c=controller: run(c, cycles=T / 5.0), 1.0,
+                               "the same law on the sympy model, numpy RK4 at 1 ms (reference_run)",
+                               lambda T, c=controller: reference_run(c, cycles=T / 5.0)))
+    return cases
+
+
 register_system(System(name=SYSTEM, title="3-DOF pick-and-place arm (seed 001)", source=SOURCE,
-                       add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize))
+                       add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize, bench=bench_cases))

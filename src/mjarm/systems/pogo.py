@@ -1264,5 +1264,24 @@ class SweepAdapter:
         return rows
 
 
+def bench_cases():
+    """``mjarm bench``: the free swing at 0 V (MuJoCo vs the report's equations, DOP853: the pair the
+    free-swing experiment cross-validates) and the sampled balance recovery (no time-domain reference)."""
+    from ..bench import BenchCase
+    p = AS_RUN
+    x0 = [p.si("a0_swing"), 0.0, 0.0, 0.0, 0.0]
+    c = constants(p)
+    return [BenchCase(SYSTEM, "free swing 0 V", "shorted motor (0 V), Euler at 0.5 ms (mj_run)",
+                      lambda: build(p, timestep=5e-4),
+                      lambda T: mj_run(build(p, timestep=5e-4), x0, duration=T, volts=0.0), 2.0,
+                      "the report's equations, DOP853 rtol 1e-11, states every 0.5 ms (reference.pogo.integrate)",
+                      lambda T: ref.integrate(c, x0, np.arange(0.0, T + 2.5e-4, 5e-4))),
+            BenchCase(SYSTEM, "balance recovery", "bang-bang + LQR balance law with sensor models from 5°, "
+                      "Euler at 0.5 ms (run_recovery)",
+                      lambda: build(p, timestep=5e-4),
+                      lambda T: run_recovery(p, a0_deg=5.0, duration=T), 1.0,
+                      "none (the closed loop is checked sensors vs ideal sensors, not against an integration)")]
+
+
 register_system(System(name=SYSTEM, title="RoboPogo reaction-wheel inverted pendulum (seed 003)", source=SOURCE,
-                       add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize))
+                       add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize, bench=bench_cases))

@@ -556,9 +556,20 @@ def render_move(mv: Move, path, p: ParamSet, *, load: float = 0.0, gravity: bool
                          label=f"rectangular arm, load {load:g}", before_render=spin)
 
 
+def bench_cases():
+    """``mjarm bench``: the unloaded move (App. B as run) in MuJoCo vs the DSL replay."""
+    from ..bench import BenchCase
+    return [BenchCase(SYSTEM, "unloaded move", "curve follower, dcmotor, Euler at 10 µs (run)",
+                      lambda: build(AS_RUN, timestep=MUJOCO_TIMESTEP).model,
+                      lambda T: run(AS_RUN, duration=T), 0.04,
+                      "DSL replay of App. B, RK4 at DELT = 50 µs (reference_run)",
+                      lambda T: reference_run(AS_RUN, duration=T))]
+
+
 register_system(System(name=SYSTEM, title="Rectangular rack-and-pinion arm (seed 000, ch. III-VI)", source=SOURCE,
                        add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize,
-                       add_critical_load_arguments=add_critical_load_arguments, critical_load=critical_load_cli))
+                       add_critical_load_arguments=add_critical_load_arguments, critical_load=critical_load_cli,
+                       bench=bench_cases))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -1332,6 +1332,17 @@ def critical_load_cli(args) -> dict:
     return res
 
 
+def bench_cases():
+    """``mjarm bench``: the unloaded gravity move (App. J) in MuJoCo vs the listing's numpy replay."""
+    from ..bench import BenchCase
+    return [BenchCase(SYSTEM, "unloaded move, gravity", "curve follower, dcmotor, Euler at 50 µs (run)",
+                      lambda: build(PUBLISHED, gravity=True).model,
+                      lambda T: run(PUBLISHED, gravity=True, duration=T), 0.2,
+                      "replay of App. J, RK4 at DELT = 50 µs (reference_run)",
+                      lambda T: reference_run(PUBLISHED, gravity=True, duration=T))]
+
+
 register_system(System(name=SYSTEM, title="Point-mass three-link revolute arm (seed 000, ch. VII-IX)", source=SOURCE,
                        add_run_arguments=add_run_arguments, run=run_cli, summarize=summarize,
-                       add_critical_load_arguments=add_critical_load_arguments, critical_load=critical_load_cli))
+                       add_critical_load_arguments=add_critical_load_arguments, critical_load=critical_load_cli,
+                       bench=bench_cases))
