@@ -2,11 +2,13 @@
 import argparse
 import math
 
+import mujoco
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
 from mjarm.errors import ParameterError
+from mjarm.reference import pickplace as ref
 from mjarm.reference.pickplace_dynamics import ADAPTIVE, ArmDynamics
 from mjarm.registry import EXPERIMENTS, SYSTEMS
 from mjarm.systems import pickplace as pp
@@ -157,3 +159,39 @@ def test_mujoco_loop_equals_independent_integration(case):
     np.testing.assert_allclose(rn.qd, rr.qd, rtol=0, atol=1e-8)
     if name == "adaptive":
         np.testing.assert_allclose(rn.a_hat, rr.a_hat, rtol=1e-9)
+
+
+@pytest.mark.parametrize("name,law", [("pd", "textbook"), ("ct", "printed"), ("ct", "textbook"),
+                                      ("mct", "printed"), ("adaptive", "printed")])
+def test_controller_step_writes_into_its_buffers(name, law):
+    """Per step the laws write into buffers made at construction (the desired trajectory by
+    ``Trajectory.into``, errors, q̇_r, q̈_r, S, τ, the â update); what still allocates is the lambdified
+    model's return value.  Traced over 1000 calls after a warm-up: nothing left behind beyond 64 B and a
+    peak below 1.6 kB (measured 904-1384 B; with the temporaries it was 1144-2768 B)."""
+    import tracemalloc
+    model = pp.build(timestep=1e-3)
+    d = mujoco.MjData(model)
+    ctl, _ = pp.make_controller(name, law, model)
+    ctl.reset(model, d)
+    for _ in range(200):
+        ctl(model, d)
+        d.time += 1e-3
+    tracemalloc.start()
+    tracemalloc.reset_peak()
+    cur0, _ = tracemalloc.get_traced_memory()
+    for _ in range(1000):
+        ctl(model, d)
+        d.time += 1e-3
+    cur, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert cur - cur0 < 64 and peak - cur0 < 1600, (cur - cur0, peak - cur0)
+
+
+def test_trajectory_into_equals_the_call_bit_for_bit():
+    tr = ref.Trajectory()
+    q, qd, qdd = np.empty(3), np.empty(3), np.empty(3)
+    for t in np.random.default_rng(3).uniform(-1.0, 23.0, 500):
+        want = tr(t)
+        tr.into(t, q, qd, qdd)
+        for a, b in zip(want, (q, qd, qdd)):
+            assert np.array_equal(a, b), t

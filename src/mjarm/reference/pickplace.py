@@ -212,6 +212,9 @@ class Trajectory:
         k = np.arange(n)
         self._c1 = (self.coef[1:] * k[1:, None])
         self._c2 = (self._c1[1:] * k[1:-1, None])
+        self._k = k
+        self._pw = np.empty(n)                     # tau^k, for :meth:`into` (the controllers' per-step path)
+        self._pw1, self._pw2 = self._pw[:-1], self._pw[:-2]
 
     def __call__(self, t: float):
         """(q_d, q̇_d, q̈_d) at time t [s], each shape (3,)."""
@@ -219,6 +222,15 @@ class Trajectory:
         n = self.coef.shape[0]
         pw = tau ** np.arange(n)
         return pw @ self.coef, pw[:-1] @ self._c1, pw[:-2] @ self._c2
+
+    def into(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
+        """:meth:`__call__` written into the (3,) buffers ``q``, ``qd``, ``qdd``, without allocating
+        (same operations, so bit-identical)."""
+        tau = math.fmod(t, self.period) if t >= 0 else t
+        np.power(tau, self._k, out=self._pw)
+        np.matmul(self._pw, self.coef, out=q)
+        np.matmul(self._pw1, self._c1, out=qd)
+        np.matmul(self._pw2, self._c2, out=qdd)
 
     def sample(self, t: np.ndarray):
         """Vectorised: arrays of shape (len(t), 3) for q_d, q̇_d, q̈_d."""

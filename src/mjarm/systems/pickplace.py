@@ -274,17 +274,21 @@ def make_drive(model, drive: str = "torque", motor: ParamSet = MOTOR):
 # Controllers (one signature: reset(model, data), __call__(model, data) once per step)
 # ----------------------------------------------------------------------------------------------
 class _Base:
-    """Common state: the drive, the desired trajectory, the last torque.
+    """Common state: the drive, the desired trajectory, the torque, the per-step buffers.
 
     ``drive``: any object with ``apply(data, tau)`` taking joint torques [N·m] (default: the model's ideal
     :class:`TorqueDrive`; :func:`make_drive` gives the geared motor).  Every law below reads only
     ``data.time``, ``qpos[:3]``, ``qvel[:3]`` (the joint encoders) and writes only through the drive.
+    The per-step path writes into buffers made here (``tau`` is overwritten by every call: copy it to keep
+    it); what still allocates is the lambdified model's own return value (:meth:`ArmDynamics.mcg`).
     """
 
     def __init__(self, model, traj: ref.Trajectory | None, drive=None):
         self.drive = TorqueDrive(model, ACTUATORS) if drive is None else drive
         self.traj = traj
         self.tau = np.zeros(3)
+        self._q_d, self._qd_d, self._qdd_d = np.zeros(3), np.zeros(3), np.zeros(3)
+        self._e, self._ed, self._a, self._b, self._s = (np.zeros(3) for _ in range(5))
 
     def reset(self, model, data):
         self.tau[:] = 0.0
@@ -292,9 +296,22 @@ class _Base:
     def desired(self, t):
         return self.traj(t)
 
-    def _apply(self, data, tau):
-        self.tau = tau
-        self.drive.apply(data, tau)
+    def _desired_into(self, t):
+        """q_d, q̇_d, q̈_d at t into the buffers (the per-step form of :meth:`desired`)."""
+        self.traj.into(t, self._q_d, self._qd_d, self._qdd_d)
+        return self._q_d, self._qd_d, self._qdd_d
+
+    def _errors(self, q, qd, q_d, qd_d):
+        """q̃ = q − q_d, q̃̇ = q̇ − q̇_d into the buffers."""
+        return np.subtract(q, q_d, out=self._e), np.subtract(qd, qd_d, out=self._ed)
+
+    def _apply(self, data):
+        self.drive.apply(data, self.tau)
+
+
+def _gain(k) -> np.ndarray | float:
+    """A gain as used per step: a float, or a float array for per-joint lists (no list → array per call)."""
+    return float(k) if np.ndim(k) == 0 else np.asarray(k, float)
 
 
 class PDRegulator(_Base):
@@ -306,17 +323,22 @@ class PDRegulator(_Base):
 
     def __init__(self, model, dyn: ArmDynamics, q_star, *, kp, kd, gravity_comp: bool, drive=None):
         super().__init__(model, None, drive)
-        self.dyn, self.q_star, self.kp, self.kd, self.gc = dyn, np.asarray(q_star, float), kp, kd, gravity_comp
+        self.dyn, self.q_star, self.kp, self.kd, self.gc = dyn, np.asarray(q_star, float), _gain(kp), _gain(kd), gravity_comp
+        self._neg_kd = -self.kd
 
     def desired(self, t):
         return self.q_star, np.zeros(3), np.zeros(3)
 
     def __call__(self, model, data):
         q, qd = data.qpos[:3], data.qvel[:3]
-        tau = -self.kd * qd - self.kp * (q - self.q_star)
+        tau, e = self.tau, self._e
+        np.multiply(qd, self._neg_kd, out=tau)                      # −Kd q̇
+        np.subtract(q, self.q_star, out=e)
+        np.multiply(e, self.kp, out=e)
+        np.subtract(tau, e, out=tau)                                # − Kp (q − q*)
         if self.gc:
-            tau = tau + self.dyn.G(q)
-        self._apply(data, tau)
+            tau += self.dyn.G(q)
+        self._apply(data)
 
 
 class PDPlus(_Base):
@@ -328,13 +350,23 @@ class PDPlus(_Base):
 
     def __init__(self, model, dyn, traj, *, kp, kd, drive=None):
         super().__init__(model, traj, drive)
-        self.dyn, self.kp, self.kd = dyn, kp, kd
+        self.dyn, self.kp, self.kd = dyn, _gain(kp), _gain(kd)
 
     def __call__(self, model, data):
         q, qd = data.qpos[:3], data.qvel[:3]
-        q_d, qd_d, qdd_d = self.traj(data.time)
+        q_d, qd_d, qdd_d = self._desired_into(data.time)
         M, C, G = self.dyn.mcg(q, qd)
-        self._apply(data, M @ qdd_d + C @ qd_d + G - self.kp * (q - q_d) - self.kd * (qd - qd_d))
+        e, ed = self._errors(q, qd, q_d, qd_d)
+        tau, a = self.tau, self._a
+        np.matmul(M, qdd_d, out=tau)
+        np.matmul(C, qd_d, out=a)
+        tau += a
+        tau += G
+        np.multiply(e, self.kp, out=a)
+        tau -= a
+        np.multiply(ed, self.kd, out=a)
+        tau -= a
+        self._apply(data)
 
 
 class ComputedTorque(_Base):
@@ -345,14 +377,23 @@ class ComputedTorque(_Base):
 
     def __init__(self, model, dyn, traj, *, kp, kd, drive=None):
         super().__init__(model, traj, drive)
-        self.dyn, self.kp, self.kd = dyn, kp, kd
+        self.dyn, self.kp, self.kd = dyn, _gain(kp), _gain(kd)
 
     def __call__(self, model, data):
         q, qd = data.qpos[:3], data.qvel[:3]
-        q_d, qd_d, qdd_d = self.traj(data.time)
+        q_d, qd_d, qdd_d = self._desired_into(data.time)
         M, C, G = self.dyn.mcg(q, qd)
-        v = qdd_d - self.kd * (qd - qd_d) - self.kp * (q - q_d)
-        self._apply(data, M @ v + C @ qd + G)
+        e, ed = self._errors(q, qd, q_d, qd_d)
+        v, b, tau = self._a, self._b, self.tau
+        np.multiply(ed, self.kd, out=b)
+        np.subtract(qdd_d, b, out=v)                                # v = q̈_d − Kd q̃̇ − Kp q̃
+        np.multiply(e, self.kp, out=b)
+        v -= b
+        np.matmul(M, v, out=tau)
+        np.matmul(C, qd, out=b)
+        tau += b
+        tau += G
+        self._apply(data)
 
 
 class SlotineLi(_Base):
@@ -367,17 +408,35 @@ class SlotineLi(_Base):
 
     def __init__(self, model, dyn, traj, *, lam, kd, drive=None):
         super().__init__(model, traj, drive)
-        self.dyn, self.lam, self.kd = dyn, lam, kd
+        self.dyn, self.lam, self.kd = dyn, _gain(lam), _gain(kd)
+
+    def _reference_velocities(self, e, ed, qd_d, qdd_d):
+        """q̇_r = q̇_d − λ q̃, q̈_r = q̈_d − λ q̃̇ and S = q̃̇ + λ q̃ into the buffers (eqs. 74-76)."""
+        qrd, qrdd, S = self._b, self._a, self._s
+        np.multiply(e, self.lam, out=S)
+        np.subtract(qd_d, S, out=qrd)
+        np.add(ed, S, out=S)
+        np.multiply(ed, self.lam, out=qrdd)
+        np.subtract(qdd_d, qrdd, out=qrdd)
+        return qrd, qrdd, S
 
     def __call__(self, model, data):
         q, qd = data.qpos[:3], data.qvel[:3]
-        q_d, qd_d, qdd_d = self.traj(data.time)
-        e, ed = q - q_d, qd - qd_d
+        q_d, qd_d, qdd_d = self._desired_into(data.time)
+        e, ed = self._errors(q, qd, q_d, qd_d)
+        qrd, qrdd, S = self._reference_velocities(e, ed, qd_d, qdd_d)
         M, C, G = self.dyn.mcg(q, qd)
-        self._apply(data, M @ (qdd_d - self.lam * ed) + C @ (qd_d - self.lam * e) + G - self.kd * (ed + self.lam * e))
+        tau = self.tau
+        np.matmul(M, qrdd, out=tau)
+        np.matmul(C, qrd, out=e)                                    # q̃ is not needed any more: scratch
+        tau += e
+        tau += G
+        np.multiply(S, self.kd, out=e)
+        tau -= e
+        self._apply(data)
 
 
-class AdaptiveSlotineLi(_Base):
+class AdaptiveSlotineLi(SlotineLi):
     """Adaptive controller of section 8.3 (eq. 80) with the integral adaptation law:
 
         τ = Y0 + Y â − Kd S,    dâ_k/dt = −(Y_kᵀ S) / γ_k,    â = (m̂3, Î_xx3, Î_yy3, Î_zz3)
@@ -389,24 +448,33 @@ class AdaptiveSlotineLi(_Base):
     """
 
     def __init__(self, model, dyn, traj, *, lam, kd, gammas, a0, drive=None):
-        super().__init__(model, traj, drive)
-        self.dyn, self.lam, self.kd = dyn, lam, kd
+        super().__init__(model, dyn, traj, lam=lam, kd=kd, drive=drive)
         self.inv_gamma = 1.0 / np.asarray(gammas, float)
+        self._h_inv_gamma = np.zeros_like(self.inv_gamma)
         self.a0 = np.asarray(a0, float)
         self.a_hat = self.a0.copy()
+        self._da = np.zeros_like(self.a0)
 
     def reset(self, model, data):
         super().reset(model, data)
-        self.a_hat = self.a0.copy()
+        self.a_hat[:] = self.a0
 
     def __call__(self, model, data):
         q, qd = data.qpos[:3], data.qvel[:3]
-        q_d, qd_d, qdd_d = self.traj(data.time)
-        e, ed = q - q_d, qd - qd_d
-        S = ed + self.lam * e
-        y0, Y = self.dyn.regressor_fast(q, qd, qd_d - self.lam * e, qdd_d - self.lam * ed)
-        self._apply(data, y0 + Y @ self.a_hat - self.kd * S)
-        self.a_hat = self.a_hat - model.opt.timestep * self.inv_gamma * (Y.T @ S)
+        q_d, qd_d, qdd_d = self._desired_into(data.time)
+        e, ed = self._errors(q, qd, q_d, qd_d)
+        qrd, qrdd, S = self._reference_velocities(e, ed, qd_d, qdd_d)
+        y0, Y = self.dyn.regressor_fast(q, qd, qrd, qrdd)
+        tau = self.tau
+        np.matmul(Y, self.a_hat, out=tau)
+        np.add(y0, tau, out=tau)
+        np.multiply(S, self.kd, out=e)
+        tau -= e
+        self._apply(data)
+        np.matmul(Y.T, S, out=self._da)                             # â ← â − h Γ⁻¹ Yᵀ S, h of the caller's
+        np.multiply(self.inv_gamma, model.opt.timestep, out=self._h_inv_gamma)    # model (the suite's clock)
+        self._da *= self._h_inv_gamma
+        self.a_hat -= self._da
 
 
 # ----------------------------------------------------------------------------------------------
