@@ -46,7 +46,8 @@ def test_measure_case_recovers_a_known_per_step_cost():
     def reference(T):
         time.sleep(0.030 + 0.005 * T)
 
-    case = bench.BenchCase("test", "sleep", "sleeps", _model, run, 1.0, "sleeps less", reference)
+    case = bench.BenchCase(system="test", name="sleep", run_what="sleeps", model=_model, run=run, duration_s=1.0,
+                           reference_what="sleeps less", reference=reference)
     r = bench.measure_case(case, repeats=2)
     assert r["steps"] == 1000
     assert r["run_step_us"] == pytest.approx(20.0, rel=0.25)
@@ -57,7 +58,8 @@ def test_measure_case_recovers_a_known_per_step_cost():
 
 
 def test_a_case_whose_cost_does_not_grow_with_its_duration_is_refused():
-    case = bench.BenchCase("test", "flat", "fixed cost only", _model, lambda T: time.sleep(0.01), 1.0, "none")
+    case = bench.BenchCase(system="test", name="flat", run_what="fixed cost only", model=_model,
+                           run=lambda T: time.sleep(0.01), duration_s=1.0, reference_what="none")
     with pytest.raises(MjarmError, match="not measurable"):
         bench.measure_case(case, repeats=1)
 

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class BenchCase:
     """One system's timed pair: its controlled MuJoCo run and the reference it is cross-validated against.
 

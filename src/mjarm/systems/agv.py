@@ -1324,12 +1324,13 @@ def bench_cases():
     d = derived(ps)
     loop = ref.controller(2, Kcw=ps.si("Kcw")) * ref.motor_plant(Jt=d["J_straight"], Ra=d["Ra"], La=d["La"],
                                                                  Kw=ps.si("Kw"), Km=ps.si("Km"))
-    return [BenchCase(SYSTEM, "speed step, controller 2", "continuous controller 2, dcmotor, contacts (run_loop)",
-                      model, lambda T: run_loop(ps, controller="2", reference=StepReference(1.0), duration=T,
-                                                friction=False), 0.5,
-                      "linear closed loop C2·P evaluated in closed (modal) form at every MuJoCo step "
-                      "(reference.agv.closed_loop_step, as linear_prediction)",
-                      lambda T: ref.closed_loop_step(loop, t_end=T, n=int(round(T / h)) + 1))]
+    return [BenchCase(
+        system=SYSTEM, name="speed step, controller 2", duration_s=0.5, model=model,
+        run_what="continuous controller 2, dcmotor, contacts (run_loop)",
+        run=lambda T: run_loop(ps, controller="2", reference=StepReference(1.0), duration=T, friction=False),
+        reference_what="linear closed loop C2·P evaluated in closed (modal) form at every MuJoCo step "
+                       "(reference.agv.closed_loop_step, as linear_prediction)",
+        reference=lambda T: ref.closed_loop_step(loop, t_end=T, n=int(round(T / h)) + 1))]
 
 
 register_system(System(name=SYSTEM, title="Differential-drive AGV 'Agilino': geared motors, friction, velocity loop",

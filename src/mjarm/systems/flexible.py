@@ -1850,18 +1850,22 @@ def bench_cases():
     from ..bench import BenchCase
     load = 2.115
     me = erls.ErlsModel(load)
-    return [BenchCase(SYSTEM, "physical arm, shaped servo", f"{DEFAULT_N}-segment beam, {load} kg, servovalve + "
-                      f"pressure callback, shaped hub servo, Euler at {TIMESTEP * 1e3:g} ms (run_physical)",
-                      lambda: physical_model(load, timestep=TIMESTEP, beam=Beam.from_params(TABLE1, PROGRAM)),
-                      lambda T: run_physical(load, duration=T), 0.5,
-                      "none in time (the beam's reference is the Euler-Bernoulli frequency equation and statics)"),
-            BenchCase(SYSTEM, "ERLS twin, thesis controller", f"the program's 2-DOF model as bodies, {load} kg, "
-                      "Kv = Kp = 4, ideal torque, RK4 at 1 ms (run_erls_twin)",
-                      lambda: erls_twin_spec(me, timestep=0.001).compile(),
-                      lambda T: run_erls_twin(load, kv=4.0, kp=4.0, duration=T), 1.0,
-                      "the ERLS program in numpy, RK4 at 1 ms (reference.flexible_erls.simulate_thesis)",
-                      lambda T: erls.simulate_thesis(me, kv=4.0, kp=4.0, method="rk4", dt=0.001, hydraulics=False,
-                                                     duration=T))]
+    return [
+        BenchCase(system=SYSTEM, name="physical arm, shaped servo", duration_s=0.5,
+                  model=lambda: physical_model(load, timestep=TIMESTEP, beam=Beam.from_params(TABLE1, PROGRAM)),
+                  run_what=f"{DEFAULT_N}-segment beam, {load} kg, servovalve + pressure callback, shaped hub servo, "
+                           f"Euler at {TIMESTEP * 1e3:g} ms (run_physical)",
+                  run=lambda T: run_physical(load, duration=T),
+                  reference_what="none in time (the beam's reference is the Euler-Bernoulli frequency equation "
+                                 "and statics)"),
+        BenchCase(system=SYSTEM, name="ERLS twin, thesis controller", duration_s=1.0,
+                  model=lambda: erls_twin_spec(me, timestep=0.001).compile(),
+                  run_what=f"the program's 2-DOF model as bodies, {load} kg, Kv = Kp = 4, ideal torque, RK4 at 1 ms "
+                           "(run_erls_twin)",
+                  run=lambda T: run_erls_twin(load, kv=4.0, kp=4.0, duration=T),
+                  reference_what="the ERLS program in numpy, RK4 at 1 ms (reference.flexible_erls.simulate_thesis)",
+                  reference=lambda T: erls.simulate_thesis(me, kv=4.0, kp=4.0, method="rk4", dt=0.001,
+                                                           hydraulics=False, duration=T))]
 
 
 register_system(System(name=SYSTEM, title="Single flexible link on an electrohydraulic actuator (ERLS)",

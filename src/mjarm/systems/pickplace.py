@@ -1351,11 +1351,12 @@ def bench_cases():
     from ..bench import BenchCase
     cases = []
     for controller, what in (("mct", "modified computed torque (Slotine-Li)"), ("adaptive", "adaptive Slotine-Li")):
-        cases.append(BenchCase(SYSTEM, controller, f"{what}, ideal torque drive, RK4 at 1 ms (run)",
-                               lambda: build(PHYSICAL, timestep=1e-3),
-                               lambda T, c=controller: run(c, cycles=T / 5.0), 1.0,
-                               "the same law on the sympy model, numpy RK4 at 1 ms (reference_run)",
-                               lambda T, c=controller: reference_run(c, cycles=T / 5.0)))
+        cases.append(BenchCase(
+            system=SYSTEM, name=controller, duration_s=1.0, model=lambda: build(PHYSICAL, timestep=1e-3),
+            run_what=f"{what}, ideal torque drive, RK4 at 1 ms (run)",
+            run=lambda T, c=controller: run(c, cycles=T / 5.0),
+            reference_what="the same law on the sympy model, numpy RK4 at 1 ms (reference_run)",
+            reference=lambda T, c=controller: reference_run(c, cycles=T / 5.0)))
     return cases
 
 

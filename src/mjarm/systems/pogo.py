@@ -1271,16 +1271,18 @@ def bench_cases():
     p = AS_RUN
     x0 = [p.si("a0_swing"), 0.0, 0.0, 0.0, 0.0]
     c = constants(p)
-    return [BenchCase(SYSTEM, "free swing 0 V", "shorted motor (0 V), Euler at 0.5 ms (mj_run)",
-                      lambda: build(p, timestep=5e-4),
-                      lambda T: mj_run(build(p, timestep=5e-4), x0, duration=T, volts=0.0), 2.0,
-                      "the report's equations, DOP853 rtol 1e-11, states every 0.5 ms (reference.pogo.integrate)",
-                      lambda T: ref.integrate(c, x0, np.arange(0.0, T + 2.5e-4, 5e-4))),
-            BenchCase(SYSTEM, "balance recovery", "bang-bang + LQR balance law with sensor models from 5°, "
-                      "Euler at 0.5 ms (run_recovery)",
-                      lambda: build(p, timestep=5e-4),
-                      lambda T: run_recovery(p, a0_deg=5.0, duration=T), 1.0,
-                      "none (the closed loop is checked sensors vs ideal sensors, not against an integration)")]
+    return [
+        BenchCase(system=SYSTEM, name="free swing 0 V", duration_s=2.0, model=lambda: build(p, timestep=5e-4),
+                  run_what="shorted motor (0 V), Euler at 0.5 ms (mj_run)",
+                  run=lambda T: mj_run(build(p, timestep=5e-4), x0, duration=T, volts=0.0),
+                  reference_what="the report's equations, DOP853 rtol 1e-11, states every 0.5 ms "
+                                 "(reference.pogo.integrate)",
+                  reference=lambda T: ref.integrate(c, x0, np.arange(0.0, T + 2.5e-4, 5e-4))),
+        BenchCase(system=SYSTEM, name="balance recovery", duration_s=1.0, model=lambda: build(p, timestep=5e-4),
+                  run_what="bang-bang + LQR balance law with sensor models from 5°, Euler at 0.5 ms (run_recovery)",
+                  run=lambda T: run_recovery(p, a0_deg=5.0, duration=T),
+                  reference_what="none (the closed loop is checked sensors vs ideal sensors, not against an "
+                                 "integration)")]
 
 
 register_system(System(name=SYSTEM, title="RoboPogo reaction-wheel inverted pendulum (seed 003)", source=SOURCE,

@@ -559,11 +559,12 @@ def render_move(mv: Move, path, p: ParamSet, *, load: float = 0.0, gravity: bool
 def bench_cases():
     """``mjarm bench``: the unloaded move (App. B as run) in MuJoCo vs the DSL replay."""
     from ..bench import BenchCase
-    return [BenchCase(SYSTEM, "unloaded move", "curve follower, dcmotor, Euler at 10 µs (run)",
-                      lambda: build(AS_RUN, timestep=MUJOCO_TIMESTEP).model,
-                      lambda T: run(AS_RUN, duration=T), 0.04,
-                      "DSL replay of App. B, RK4 at DELT = 50 µs (reference_run)",
-                      lambda T: reference_run(AS_RUN, duration=T))]
+    return [BenchCase(system=SYSTEM, name="unloaded move", duration_s=0.04,
+                      model=lambda: build(AS_RUN, timestep=MUJOCO_TIMESTEP).model,
+                      run_what="curve follower, dcmotor, Euler at 10 µs (run)",
+                      run=lambda T: run(AS_RUN, duration=T),
+                      reference_what="DSL replay of App. B, RK4 at DELT = 50 µs (reference_run)",
+                      reference=lambda T: reference_run(AS_RUN, duration=T))]
 
 
 register_system(System(name=SYSTEM, title="Rectangular rack-and-pinion arm (seed 000, ch. III-VI)", source=SOURCE,

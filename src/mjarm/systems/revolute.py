@@ -1335,11 +1335,12 @@ def critical_load_cli(args) -> dict:
 def bench_cases():
     """``mjarm bench``: the unloaded gravity move (App. J) in MuJoCo vs the listing's numpy replay."""
     from ..bench import BenchCase
-    return [BenchCase(SYSTEM, "unloaded move, gravity", "curve follower, dcmotor, Euler at 50 µs (run)",
-                      lambda: build(PUBLISHED, gravity=True).model,
-                      lambda T: run(PUBLISHED, gravity=True, duration=T), 0.2,
-                      "replay of App. J, RK4 at DELT = 50 µs (reference_run)",
-                      lambda T: reference_run(PUBLISHED, gravity=True, duration=T))]
+    return [BenchCase(system=SYSTEM, name="unloaded move, gravity", duration_s=0.2,
+                      model=lambda: build(PUBLISHED, gravity=True).model,
+                      run_what="curve follower, dcmotor, Euler at 50 µs (run)",
+                      run=lambda T: run(PUBLISHED, gravity=True, duration=T),
+                      reference_what="replay of App. J, RK4 at DELT = 50 µs (reference_run)",
+                      reference=lambda T: reference_run(PUBLISHED, gravity=True, duration=T))]
 
 
 register_system(System(name=SYSTEM, title="Point-mass three-link revolute arm (seed 000, ch. VII-IX)", source=SOURCE,
