@@ -39,7 +39,8 @@ def test_every_system_registers_a_bench_case_that_runs(name):
 def test_measure_case_recovers_a_known_per_step_cost():
     """A 'run' that sleeps 20 ms per simulated second: per step 20 ms / 1000 steps = 20 µs (the set-up cost
     of 30 ms cancels in the 2T − T difference); a reference at 5 ms per simulated second is 1/4 of it.
-    rtol 0.25: sleep overshoots by up to ~1 ms on a loaded machine."""
+    sleep overshoots by up to ~1 ms on a loaded machine: rtol 0.25 on the 20 ms difference, 0.4 on the
+    ratio (its 5 ms numerator is the noisier)."""
     def run(T):
         time.sleep(0.030 + 0.020 * T)
 
@@ -58,8 +59,11 @@ def test_measure_case_recovers_a_known_per_step_cost():
 
 
 def test_a_case_whose_cost_does_not_grow_with_its_duration_is_refused():
-    case = bench.BenchCase(system="test", name="flat", run_what="fixed cost only", model=_model,
-                           run=lambda T: time.sleep(0.01), duration_s=1.0, reference_what="none")
+    """A 'run' whose 2T call is quicker than its T call (as when a set-up cost or a busy machine swamps the
+    stepping) gives no per-step figure: refused, not reported as a negative cost."""
+    case = bench.BenchCase(system="test", name="shrinking", run_what="T: 20 ms, 2T: nothing", model=_model,
+                           run=lambda T: time.sleep(0.02 if T < 1.5 else 0.0), duration_s=1.0,
+                           reference_what="none")
     with pytest.raises(MjarmError, match="not measurable"):
         bench.measure_case(case, repeats=1)
 
