@@ -1,19 +1,15 @@
 """Seed 004 (AGV): the registered experiments — every Comparison judged, every errata id documented,
 and the closed-loop physics of the long runs (slow) against their analytic predictions."""
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from _judged import assert_judged
 from mjarm.registry import EXPERIMENTS, ExperimentContext
 from mjarm.systems import agv  # noqa: F401  (registers the experiments)
 
 ERRATA = Path(__file__).resolve().parents[1] / "docs" / "errata" / "agv.md"
-
-
-def _ids():
-    return set(re.findall(r"^## (E004-\d\d):", ERRATA.read_text(), flags=re.M))
 
 
 def _run(name, tmp_path, quick):
@@ -21,13 +17,8 @@ def _run(name, tmp_path, quick):
 
 
 def _check(res):
-    ids = _ids()
-    for c in res.comparisons:
-        assert c.status in ("match", "explained"), f"{c.id}: {c.status} ({c.value} vs {c.source_value})"
-        if c.errata:
-            assert c.errata in ids, f"{c.id} cites {c.errata}, not in {ERRATA.name}"
-    for k, cv in res.crossval.items():
-        assert cv["max_error"] <= cv["tolerance"], f"crossval {k}: {cv}"
+    """Every comparison matches or is explained by an E004 entry that states its value; crossvals within."""
+    assert_judged(res, ERRATA.name)
 
 
 def test_quick_experiments_registered_and_cheap():

@@ -59,12 +59,18 @@ def test_parameters_read_back_from_the_compiled_model():
     assert np.all(m0.dof_frictionloss == 0) and np.all(m0.actuator_damping == 0)
 
 
-def test_eq_7_19_time_constants_from_the_model():
-    # tau_mec = Jt Ra / (Kw Km) with the model's motor-side inertia in straight motion
+def test_mjcf_dcmotors_carry_the_eq_7_19_electrical_constants():
+    """A wiring check, not a physics one: both compiled dcmotors have eq 7.19's Ra, the printed Km = Kw as
+    motor constant and L/R = the printed tau_arm (2.73 ms).  tau_mec itself cannot be checked here: Ra was
+    derived from it (E004-05).  The dynamics these constants give are checked against the motor's transfer
+    function by the voltage-step tests below."""
     model, _ = agv.build_model(PS)
-    Ra, K = model.actuator("motor_left").gainprm[:2]
-    tau_mec = D["J_straight"] * Ra / K**2
-    assert tau_mec == pytest.approx(4e-3 * D["J_straight"] / 8.077e-4, rel=1e-9)
+    for name in agv.MOTORS:
+        a = model.actuator(name)
+        assert a.gainprm[0] == pytest.approx(D["Ra"], rel=1e-12)
+        assert a.gainprm[1] == pytest.approx(PS.si("Km"), rel=1e-12)
+        assert a.dynprm[0] == pytest.approx(PS.si("tau_arm"), rel=1e-12)
+        assert a.dynprm[0] == pytest.approx(D["La"] / D["Ra"], rel=1e-12)
 
 
 def _open_loop(volts, *, friction, duration, timestep=None):

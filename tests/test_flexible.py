@@ -395,9 +395,12 @@ def test_cli_bad_values_raise_parameter_error(kw):
 @pytest.mark.slow
 @pytest.mark.parametrize("load", [0.0, 2.115, 4.233])
 def test_new_controller_moves_the_tip_within_15_mA(load):
+    """The controller asks for at most 15 mA (the current before the valve's clamp), so the clamp never
+    acts (the applied current equals the commanded one at every sample)."""
     run = fx.run_physical(load, controller="shaped", target=1.0)
     assert run.diverged_at is None
-    assert np.max(np.abs(run.current)) <= 15.0 + 1e-12
+    assert np.max(np.abs(run.current_commanded)) <= 15.0
+    np.testing.assert_array_equal(run.current, run.current_commanded)
     met = fx.motion_metrics(run.t, run.phi, 1.0, after=run.meta["move_end"])
     assert met["residual_after_move_rad"] < 0.02          # goal: little residual vibration (≤ 2 % of the move)
     assert met["settling_time_s"] < run.t[-1]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from _judged import assert_judged
 from mjarm.errors import ParameterError
 from mjarm.reference import pickplace as ref
 from mjarm.reference.pickplace_dynamics import ADAPTIVE, ArmDynamics
@@ -144,7 +145,7 @@ def test_quick_experiment_runs_and_z_matches_table6(tmp_path):
     res = EXPERIMENTS["pickplace.kinematics"].func(ExperimentContext(out_dir=tmp_path, quick=True, plots=False))
     z = [c for c in res.comparisons if c.id.startswith("pickplace.fk.") and c.id.endswith(".z")]
     assert len(z) == 4 and all(c.status == "match" for c in z)
-    assert all(c.status != "mismatch" for c in res.comparisons)
+    assert_judged(res, "pickplace.md")          # no mismatch; every explained value stated by its erratum
 
 
 @pytest.mark.parametrize("case", [("ct", "printed"), ("mct", "printed"), ("robust", "printed"),

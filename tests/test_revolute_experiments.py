@@ -11,9 +11,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _judged import assert_judged
 from mjarm import registry
 from mjarm.registry import ExperimentContext
 from mjarm.systems import revolute as R
+
+# The revolute comparisons that are open (issue 3), each with its erratum; any other mismatch fails.
+OPEN_MISMATCHES = {
+    "revolute.gravity.move_time": "E000-V05",
+    "revolute.gravity.joint2_reverse": "E000-V05",
+    "revolute.variants.cos.gravity.move_time": "E000-V05",
+    "revolute.move3.critical_load": "E000-V09",
+    "revolute.move3.listing_as_printed.critical_load": "E000-V09",
+}
 
 
 def test_quick_experiment_runs_fast_and_writes_its_three_plots(tmp_path):
@@ -97,7 +107,4 @@ def test_every_experiment_writes_every_plot(tmp_path):
         assert len(res.figures) % 3 == 0, eid          # phase plane, step response, error curves per case
         for f in res.figures:
             assert Path(f["path"]).is_file(), f
-        for c in res.comparisons:
-            assert c.status in ("match", "explained", "mismatch")
-            if c.status == "explained":
-                assert c.errata and c.errata.startswith("E000-V")
+        assert_judged(res, "revolute.md", open_mismatches=OPEN_MISMATCHES)

@@ -533,6 +533,7 @@ class PhysicalRun:
     qpos: np.ndarray
     diverged_at: float | None = None
     meta: dict = dataclasses.field(default_factory=dict)
+    current_commanded: np.ndarray | None = None     # what the controller asked for [mA], before the 15 mA clamp
 
 
 def hub_angle_for_tip(model: mujoco.MjModel, tip_angle: float) -> float:
@@ -590,6 +591,7 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
     signals = {
         "tip": Signal(lambda m, d: np.array(tip_coordinates(m, d, jac)), "rad, rad/s, m, m/s, rad"),
         "current": Signal(lambda m, d: drive.current, "mA"),
+        "current_commanded": Signal(lambda m, d: drive.commanded, "mA"),
         "torque": Signal(lambda m, d: d.ctrl[0], "N·m"),
         "PL": Signal(lambda m, d: drive.PL, "Pa"),
         "qpos": Signal(lambda m, d: d.qpos.copy(), "rad"),
@@ -600,10 +602,12 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
     except NonFiniteStateError as exc:
         nan = np.full(1, np.nan)
         return PhysicalRun(t=np.array([exc.time_s]), theta=nan, V=nan, phi=nan, current=nan, torque=nan, PL=nan,
-                           qpos=np.full((1, model.nq), np.nan), diverged_at=exc.time_s, meta=meta)
+                           qpos=np.full((1, model.nq), np.nan), diverged_at=exc.time_s, meta=meta,
+                           current_commanded=nan)
     tip = tr["tip"]
     return PhysicalRun(t=tr.t, theta=tip[:, 0], V=tip[:, 2], phi=tip[:, 4], current=tr["current"],
-                       torque=tr["torque"], PL=tr["PL"], qpos=tr["qpos"], diverged_at=None, meta=meta)
+                       torque=tr["torque"], PL=tr["PL"], qpos=tr["qpos"], diverged_at=None, meta=meta,
+                       current_commanded=tr["current_commanded"])
 
 
 def motion_metrics(t, y, target, *, after: float = 0.0, band: float = 0.02) -> dict:
@@ -1668,7 +1672,10 @@ def exp_new_controller(ctx: ExperimentContext) -> ExperimentResult:
     for load in LOADS:
         run = run_physical(load, controller="shaped", target=1.0)
         met = motion_metrics(run.t, run.phi, 1.0, after=run.meta["move_end"])
-        met.update(peak_current_mA=float(np.max(np.abs(run.current))), theta_star=run.meta["theta_star"],
+        # the commanded current (before the valve's 15 mA clamp): the goal is that the clamp never acts
+        met.update(peak_current_mA=float(np.max(np.abs(run.current_commanded))),
+                   clamped_samples=int(np.count_nonzero(run.current != run.current_commanded)),
+                   theta_star=run.meta["theta_star"],
                    f1_hz=run.meta["omega1"] / (2 * math.pi), move_end_s=run.meta["move_end"],
                    diverged_at=run.diverged_at)
         unshaped = run_physical(load, controller="shaped", target=1.0, shaping=False)
@@ -1677,10 +1684,12 @@ def exp_new_controller(ctx: ExperimentContext) -> ExperimentResult:
         th = run_physical(load, controller="thesis", kv=8.0, kp=16.0, duration=5.0, saturate=True)
         met["thesis_controller_same_plant"] = {
             "final_phi_rad": float(th.phi[-1]), "peak_current_mA": float(np.max(np.abs(th.current))),
+            "peak_commanded_current_mA": float(np.max(np.abs(th.current_commanded))),
             "max_abs_V_m": float(np.max(np.abs(th.V))), "diverged_at": th.diverged_at,
             **motion_metrics(th.t, th.phi, 1.0, after=1.0)}
         r.metrics[f"{load:g}kg"] = met
-        r.add(_cmp(f"new.peak_current.{load:g}kg", "goal (issue 5)", f"peak current, {load:g} kg", "mA", [0.0, 15.0],
+        r.add(_cmp(f"new.peak_current.{load:g}kg", "goal (issue 5)",
+                   f"peak commanded valve current (before the 15 mA clamp), {load:g} kg", "mA", [0.0, 15.0],
                    met["peak_current_mA"]))
         r.add(_cmp(f"new.residual.{load:g}kg", "goal (issue 5)", f"residual tip error after the move, {load:g} kg",
                    "rad", [0.0, 0.02], met["residual_after_move_rad"]))

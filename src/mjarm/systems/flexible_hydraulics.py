@@ -98,7 +98,8 @@ class HydraulicServoDrive:
         self.h = model.opt.timestep
         self.saturate = saturate
         self.PL = 0.0
-        self.current = 0.0
+        self.current = 0.0          # the valve current applied [mA] (after the 15 mA clamp)
+        self.commanded = 0.0        # the current the controller asked for [mA] (before the clamp)
 
     nstate = 1   # the drive's state: (P_L,)
 
@@ -106,7 +107,7 @@ class HydraulicServoDrive:
         """Start from load pressure ``state0`` [Pa] (a number or a ``state(data)`` array), zero
         current, and write the torque of that pressure to ``data.ctrl``."""
         self.set_state(data, state0)
-        self.current = 0.0
+        self.current = self.commanded = 0.0
         data.ctrl[self.act_id] = self.p.torque(self.PL)
 
     def set_state(self, data: mujoco.MjData, state) -> None:
@@ -120,6 +121,7 @@ class HydraulicServoDrive:
     def apply(self, data: mujoco.MjData, current_mA) -> None:
         """Set the valve current [mA] for the coming step; advance P_L to t + h; write the torque."""
         I = float(current_mA) if isinstance(current_mA, float) else float(np.asarray(current_mA).reshape(-1)[0])
+        self.commanded = I
         if self.saturate:
             I = max(-self.p.I_max, min(self.p.I_max, I))
         self.current = I
