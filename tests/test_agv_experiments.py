@@ -21,7 +21,8 @@ def _check(res):
     assert_judged(res, ERRATA.name)
 
 
-def test_quick_experiments_registered_and_cheap():
+def test_quick_experiments_registered_and_declared_cheap():
+    """The two quick experiments, and their declared cost (the report's scheduling estimate) ≤ 15 s."""
     quick = [e for e in EXPERIMENTS.values() if e.system == "agv" and e.quick]
     assert {e.id for e in quick} == {"agv.design", "agv.sampled"}
     assert sum(e.cost_s for e in quick) <= 15

@@ -239,12 +239,15 @@ def test_tip_body_offset_frequencies_and_deflection_match_finite_elements(M, J, 
 
 
 def test_the_offset_matters_at_the_issues_tolerance():
-    """Neglecting the payload plate's 7.9 mm offset moves f₂ of the 2.115 kg arm by more than 1 % (the
-    acceptance tolerance), so the model carries it (E002-09): with the offset f₁, f₂ fall 0.74 %, 1.31 %."""
+    """Neglecting the payload plate's 7.9 mm offset moves f₂ and f₃ of the 2.115 kg arm by more than 1 % (the
+    acceptance tolerance), so the model carries it (E002-09): with the offset f₁, f₂, f₃ fall 0.74 %, 1.30 %,
+    1.16 % (the frequency equation with and without e; bands ±0.02 % around those)."""
     beam = fx.Beam.from_params()
     old = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, 2.115, fx.tip_inertia(2.115), 3)
     new = fx.euler_bernoulli_frequencies(2.115, 3)
-    assert 1 - new[1] / old[1] > 0.01
+    drop = 1 - np.asarray(new) / np.asarray(old)
+    np.testing.assert_allclose(drop, [0.0074, 0.0130, 0.0116], atol=2e-4)
+    assert drop[1] > 0.01 and drop[2] > 0.01
     assert fx.payload_offset() == pytest.approx(5 / 16 * 0.0254, abs=2e-6)   # half the 5/8 in plate
 
 

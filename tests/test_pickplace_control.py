@@ -67,12 +67,35 @@ def test_adaptive_lyapunov_function_decreases():
     assert np.all(np.diff(V) <= 1e-9 * V[0])
 
 
-def test_printed_pd_converges_only_to_the_potential_minimum():
+def _hold(q_start, *, gravity_comp, target, seconds=5.0):
+    """Largest |q − q_start| over ``seconds`` of PD regulation to ``target`` from rest at ``q_start`` (MuJoCo)."""
+    model = pp.build(timestep=1e-3)
+    d = mujoco.MjData(model)
+    ctl = pp.PDRegulator(model, ArmDynamics(pp.dynamics_params()), target, **pp.controller_gains("pd", pp.GAINS),
+                         gravity_comp=gravity_comp)
+    d.qpos[:3] = q_start
+    mujoco.mj_forward(model, d)
+    ctl.reset(model, d)
+    worst = 0.0
+    for _ in range(int(round(seconds / model.opt.timestep))):
+        ctl(model, d)
+        mujoco.mj_step(model, d)
+        worst = max(worst, float(np.abs(d.qpos[:3] - q_start).max()))
+    return worst
+
+
+def test_printed_pd_can_hold_only_the_potential_minimum():
+    """Eq. 66 (no gravity term) holds a pose only where G(q*) = 0 (E001-09).  Statics: G(q*) = 0 at
+    q* = (0, −π/2, 0), both links hanging; at the pick pose it would need a steady error Kp⁻¹ G of tens of
+    radians.  Dynamics, on the MuJoCo arm from rest: aimed at q*, the printed law stays there (1e-9 rad,
+    round-off); aimed at the pick pose it lets the arm fall away (> 1 rad within 5 s; measured 2.38),
+    where the textbook law (+ G(q), the model equal to the plant) holds it to round-off."""
     dyn = ArmDynamics(pp.dynamics_params())
-    # G(q*) = 0 at q* (both links hanging): the only point eq. 66 can hold without gravity compensation
     np.testing.assert_allclose(dyn.G(pp.Q_STAR), 0, atol=1e-12)
-    # at the pick pose, eq. 66 would need a steady error Kp⁻¹ G of tens of radians on joint 2
     assert abs(dyn.G(pp.ref.Q_START)[1]) / pp.GAINS.si("Kp_pd") > 10
+    assert _hold(pp.Q_STAR, gravity_comp=False, target=pp.Q_STAR) < 1e-9
+    assert _hold(pp.ref.Q_START, gravity_comp=False, target=pp.ref.Q_START) > 1.0
+    assert _hold(pp.ref.Q_START, gravity_comp=True, target=pp.ref.Q_START) < 1e-9
 
 
 def test_convergence_time_definition():

@@ -153,8 +153,19 @@ def test_transition_fd_equals_the_analytic_linear_model():
         Bd[4] = Bi[4]
         np.testing.assert_allclose(A, Ad, rtol=0, atol=FD_ATOL)
         np.testing.assert_allclose(B, Bd, rtol=0, atol=FD_ATOL)
-        # and (A_d − I)/h tends to the continuous model: |error| = O(h·|A_c|²) at h = 0.5 ms
-        np.testing.assert_allclose((A - np.eye(5))[:4] / h, Ac[:4], rtol=0, atol=h * 2 * np.abs(Ac).max() ** 2)
+        # and (A_d − I)/h tends to the continuous model at first order: halving h halves every entry's error
+        # (ratio 1.8-2.2; measured 1.95-2.00), for the entries whose error is above round-off
+        m2 = P.build(P.AS_RUN, kappa=kappa, mw=mw, timestep=h / 2)
+        d2 = mujoco.MjData(m2)
+        P.set_state(m2, d2, [0.0, 0.0, 0.0, 0.0, 0.0])
+        A2 = np.zeros((5, 5))
+        mujoco.mjd_transitionFD(m2, d2, 1e-6, 1, A2, np.zeros((5, 1)), None, None)
+        e1 = np.abs((A - np.eye(5))[:4] / h - Ac[:4])
+        e2 = np.abs((A2 - np.eye(5))[:4] / (h / 2) - Ac[:4])
+        sel = e1 > 1e-6 * np.abs(Ac).max()
+        assert sel.sum() >= 6
+        ratio = e1[sel] / e2[sel]
+        assert np.all((ratio > 1.8) & (ratio < 2.2)), ratio
 
 
 def test_no_warnings_under_random_voltages():

@@ -124,14 +124,15 @@ def test_scene_renders_and_follows_the_state(name):
             lim = model.actuator_ctrllimited.astype(bool)
             lo, hi = np.where(lim, lo, -1.0), np.where(lim, hi, 1.0)
             qpos0 = data.qpos.copy()
-            for _ in range(200):
-                data.ctrl[:] = rng.uniform(lo, hi)
+            data.ctrl[:] = rng.uniform(lo, hi)                  # a random control, held for 0.3 s
+            for _ in range(int(round(0.3 / model.opt.timestep))):
                 mujoco.mj_step(model, data)
             assert np.all(np.isfinite(data.qpos)), f"{name}: state non-finite under random controls"
-            if np.abs(data.qpos - qpos0).max() > 1e-3:      # the controls moved it: the picture must follow
-                stepped = _render(r, data, cams[0])
-                assert not is_blank(stepped)
-                assert not np.array_equal(stepped, home[cams[0]]), f"{name}: moved under random ctrl, same frame"
+            moved = np.abs(data.qpos - qpos0).max()
+            assert moved > 1e-2, f"{name}: 0.3 s of a held random control moved the state by only {moved:.2e}"
+            stepped = _render(r, data, cams[0])                 # the controls moved it: the picture must follow
+            assert not is_blank(stepped)
+            assert not np.array_equal(stepped, home[cams[0]]), f"{name}: moved under random ctrl, same frame"
 
 
 # --- the predicates and the video writer, on frames known to be blank / equal / different -----------

@@ -320,7 +320,8 @@ def test_quick_reproduction_of_the_real_systems(tmp_path):
         assert tuple(e) == report.ENTRY_KEYS and e["status"] in report.STATUSES
     assert sum(s["counts"].values()) == len(doc["results"]) > 0
     assert s["problems"] == [], "\n".join(s["problems"])
-    if "page_check" in s:
+    if os.environ.get("MJARM_NO_BROWSER") != "1":       # the page check runs unless explicitly turned off
+        assert "page_check" in s, "no page check in the summary (is Chromium installed? scripts/bootstrap.sh)"
         assert s["page_check"]["ok"], s["page_check"]
     assert s["total_time_s"] <= 90.0, f"--quick took {s['total_time_s']:.0f} s (budget 90 s): {s['runtime_s']}"
 

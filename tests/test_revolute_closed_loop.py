@@ -29,7 +29,9 @@ def test_mujoco_matches_reference_replay(case):
     ref = R.reference_run(R.PUBLISHED, velocity="measured", switch="cdot", **case)
     c = R.compare_moves(mv, ref)
     assert max(c["max_position_diff_fraction_of_stroke"]) < STROKE_TOL
-    assert np.nanmax(np.abs(c["settle_time_diff_s"])) <= TIME_TOL + 1e-12
+    dt = np.abs(c["settle_time_diff_s"])
+    assert np.all(np.isfinite(dt)), f"a joint settles in one engine only: {c['settle_time_diff_s']}"
+    assert dt.max() <= TIME_TOL + 1e-12
 
 
 def test_reference_rk4_converges_when_delt_is_halved():
@@ -49,7 +51,9 @@ def test_mujoco_timestep_convergence():
     b = R.run(R.PUBLISHED, duration=0.45, timestep=2.5e-5)
     c = R.compare_moves(a, b)
     assert max(c["max_position_diff_fraction_of_stroke"]) < 0.005
-    assert np.nanmax(np.abs(c["settle_time_diff_s"])) <= TIME_TOL + 1e-12
+    dt = np.abs(c["settle_time_diff_s"])
+    assert np.all(np.isfinite(dt)), f"a joint settles at one timestep only: {c['settle_time_diff_s']}"
+    assert dt.max() <= TIME_TOL + 1e-12
 
 
 def test_lagged_coupling_is_a_small_perturbation_of_the_exact_one():
@@ -61,7 +65,8 @@ def test_lagged_coupling_is_a_small_perturbation_of_the_exact_one():
 
 
 def test_text_form_reproduces_the_335_ms_move_and_the_listing_form_does_not():
-    """Fig. 9.2: 335 ms (JOINT2 slowest), JOINT1 slightly earlier; the listing's SIN(CR3) gives ~311 ms (E000-V02)."""
+    """Fig. 9.2: 335 ms within 5 % (JOINT2 slowest), JOINT1 slightly earlier; the listing's SIN(CR3) misses
+    335 ms by more than the 5 % band (it gives 311.5 ms, E000-V02) and hardly reverses JOINT2."""
     m = R.metrics(R.run(R.PUBLISHED))
     assert m["move_time_s"] == pytest.approx(0.335, rel=0.05)
     assert m["joint_order"] == ["elbow", "waist", "shoulder"]
