@@ -365,7 +365,8 @@ def test_non_finite_cross_validation_is_a_failure_and_wins_over_finite_runs():
 def test_an_explained_value_must_be_stated_in_its_erratum():
     """An ``explained`` comparison's value has to appear in its erratum's section (2-5 significant
     digits, ms/%/exponent forms, either minus sign), so an erratum that no longer matches the code is
-    listed as a problem; flags 0/1 and non-numbers are not checked; a NaN or inf is never stated."""
+    listed as a problem; flags 0/1, non-numbers and non-finite values ("never settles", said in words) are
+    not checked."""
     import math
 
     from mjarm.report import errata_sections, erratum_states_value
@@ -379,7 +380,7 @@ def test_an_explained_value_must_be_stated_in_its_erratum():
     assert not erratum_states_value(sec["X-01"], 0.4215)          # a value the erratum does not state
     assert not erratum_states_value(sec["X-02"], 381.5)
     assert erratum_states_value(sec["X-02"], 1.0) and erratum_states_value(sec["X-02"], None)
-    assert not erratum_states_value(sec["X-01"], float("nan")) and not erratum_states_value(sec["X-01"], math.inf)
+    assert erratum_states_value(sec["X-02"], float("nan")) and erratum_states_value(sec["X-02"], math.inf)
     # no chance matches: a one-digit rendering, another number's digits, a sign, a rounding carry
     assert not erratum_states_value("a grid step of 0.01 deg", 9.7174)
     assert not erratum_states_value("ratio 0.01", 12.0) and erratum_states_value("3 A", 3.0)

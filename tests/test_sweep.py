@@ -59,18 +59,27 @@ def test_spread_parsing():
             S.parse_grid([bad])
 
 
+def test_a_factor_range_outside_its_parameter_range_is_refused_before_any_run(tmp_path):
+    """R from −1: the design is refused up front, naming the parameter and its allowed range (no rows)."""
+    d = S.Design("grid", (S.Factor("Kt", 14.4, 15.0, 2), S.Factor("R", -1.0, 0.91, 2)))
+    with pytest.raises(ParameterError, match=r"R=-1\.0: allowed a finite number in \(0\.0, inf\]"):
+        S.run_sweep("rectangular", d, out_dir=tmp_path, metrics=["move_time_s"], options=FAST, progress=False,
+                    plots=False)
+    assert not (tmp_path / "results.parquet").exists()
+
+
 def test_failures_recorded_and_sweep_goes_on(tmp_path):
-    """A bad parameter (R < 0) and a run that goes non-finite (Kt = 1e30) are rows with their error."""
-    d = S.Design("grid", (S.Factor("Kt", 14.4, 1e30, 2), S.Factor("R", -1.0, 0.91, 2)))
+    """A run that goes non-finite (Kt = 1e30) is a row with its error; the others run on."""
+    d = S.Design("grid", (S.Factor("Kt", 14.4, 1e30, 2), S.Factor("R", 0.819, 0.91, 2)))
     res = S.run_sweep("rectangular", d, out_dir=tmp_path, metrics=["move_time_s", "overshoot_x_in"],
                       options=FAST, progress=False, plots=False)
     t = res.table
-    assert t["status"].tolist() == ["failed", "ok", "failed", "failed"]
-    assert t.loc[0, "error"] == "invalid parameter R=-1.0: allowed a finite number in (0.0, inf]"
-    assert "state became non-finite" in t.loc[3, "error"] and "mjWARN_BADCTRL" in t.loc[3, "error"]
-    assert np.isfinite(t.loc[1, ["move_time_s", "overshoot_x_in"]].to_numpy(float)).all()
-    assert np.isnan(t.loc[3, ["move_time_s", "overshoot_x_in"]].to_numpy(float)).all()
-    assert res.summary["failed"] == 3 and res.complete
+    assert t["status"].tolist() == ["ok", "ok", "failed", "failed"]
+    for k in (2, 3):
+        assert "state became non-finite" in t.loc[k, "error"] and "mjWARN_BADCTRL" in t.loc[k, "error"]
+        assert np.isnan(t.loc[k, ["move_time_s", "overshoot_x_in"]].to_numpy(float)).all()
+    assert np.isfinite(t.loc[[0, 1], ["move_time_s", "overshoot_x_in"]].to_numpy(float)).all()
+    assert res.summary["failed"] == 2 and res.complete
     stored = pd.read_parquet(tmp_path / "results.parquet")
     _assert_tables_identical(stored, t)
 

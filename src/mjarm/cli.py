@@ -76,9 +76,47 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _writable_dir(option: str, path: str, what: str, shown: str | None = None) -> None:
+    """Create ``path`` (with parents) if needed and check it is a writable directory, else ParameterError."""
+    import tempfile
+    from pathlib import Path
+    shown = str(path) if shown is None else shown
+    if not str(path).strip():
+        raise ParameterError(option, shown, f"a non-empty path of {what}")
+    d = Path(path)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError(option, shown, f"a path where {what} can be created ({exc.strerror})") from None
+    if not d.is_dir():
+        raise ParameterError(option, shown, f"a directory for {what}, not a file")
+    try:                                    # a real write: as root, os.access says yes even on /proc
+        with tempfile.TemporaryFile(dir=d):
+            pass
+    except OSError as exc:
+        raise ParameterError(option, shown, f"a writable directory for {what} ({exc.strerror})") from None
+
+
+def _check_output_paths(args) -> None:
+    """Refuse unwritable or empty output paths before any simulation runs (``--plots DIR``,
+    ``--video FILE``, ``--out DIR``), instead of failing with a traceback after it."""
+    from pathlib import Path
+    for option, attr, what in (("--plots", "plots", "the plots"), ("--out", "out", "the output")):
+        val = getattr(args, attr, None)
+        if val is not None:
+            _writable_dir(option, val, what)
+    video = getattr(args, "video", None)
+    if video is not None:
+        if not str(video).strip() or Path(video).name in ("", ".", ".."):
+            raise ParameterError("--video", video, "a file path such as out/move.mp4")
+        if Path(video).is_dir():
+            raise ParameterError("--video", video, "a file path, not a directory")
+        _writable_dir("--video", str(Path(video).parent), "the video's folder", shown=str(video))
+
+
 def _print(out: dict, as_json: bool, summary) -> None:
     if as_json or summary is None:
-        print(json.dumps(jsonable(out), indent=None if as_json else 2))
+        print(json.dumps(jsonable(out), indent=None if as_json else 2, allow_nan=False))   # strict JSON: NaN → null
     else:
         print(summary(out))
 
@@ -87,6 +125,7 @@ def main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
+        _check_output_paths(args)
         if args.command in ("run", "critical-load"):
             from .sim import mujoco_warnings_into_errors
             with mujoco_warnings_into_errors():
@@ -125,7 +164,7 @@ def _params(args) -> int:
     sets = getattr(mod, "PARAM_SETS", {})
     if not sets:
         raise ParameterError("system", args.system, "a system with PARAM_SETS")
-    names = [args.params] if args.params else list(sets)
+    names = list(sets) if args.params is None else [args.params]
     for n in names:
         if n not in sets:
             raise ParameterError("--params", n, "one of " + ", ".join(sets))

@@ -383,11 +383,10 @@ def _renderings(value: float) -> set[str]:
 
 def erratum_states_value(section: str, value) -> bool:
     """Whether the erratum's text prints mjarm's ``value`` (:func:`_renderings`; a whole number of the
-    text, and a positive value not preceded by a minus); flags (0, 1) and non-numbers (None, lists) are not
-    checked.  A non-finite value is never stated: an explanation of a NaN is an explanation of nothing."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return False
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or value in (0.0, 1.0):
+    text, and a positive value not preceded by a minus); flags (0, 1), non-numbers (None, lists) and
+    non-finite values are not checked: a NaN is "never happens" (e.g. a joint that never settles,
+    E000-V01), which an erratum says in words, not digits."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value in (0.0, 1.0):
         return True
     text = section.replace("\u2009", "").replace("\u202f", "")
     alternatives = "|".join(re.escape(r) for r in sorted(_renderings(float(value)), key=len, reverse=True))

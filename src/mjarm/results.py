@@ -163,7 +163,7 @@ def _jsonable(x):
     if isinstance(x, np.ndarray):
         return _jsonable(x.tolist())
     if isinstance(x, (np.floating, np.integer)):
-        return x.item()
+        return _jsonable(x.item())          # a numpy NaN becomes null like a Python one
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x

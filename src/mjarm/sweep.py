@@ -736,6 +736,10 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
     if len(set(names)) != len(names):
         raise ParameterError("factor", names, "each factor once")
     ad.validate(names, metrics)
+    for f in design.factors:            # both ends of every factor inside its parameter's allowed range
+        if f.name in tuple(base):
+            for end in (f.lo, f.hi):
+                base.replace(**{f.name: end})       # raises ParameterError naming the parameter and its range
     options = dict(options or {})
     for k, v in options.items():
         if k not in ad.OPTIONS:
@@ -1050,9 +1054,13 @@ def add_arguments(parser) -> None:
 def design_from_args(args, ad, base: ParamSet) -> Design:
     if args.grid and (args.monte_carlo is not None or args.spread):
         raise ParameterError("--grid", args.grid, "either --grid or --monte-carlo/--spread, not both")
+    if args.seed != 0 and args.monte_carlo is None:
+        raise ParameterError("--seed", args.seed, "only with --monte-carlo (a grid design draws no random numbers)")
     if args.monte_carlo is not None:
         if not 1 <= args.monte_carlo <= 10_000_000:
             raise ParameterError("--monte-carlo", args.monte_carlo, "an integer in [1, 10000000]")
+        if not 0 <= args.seed < 2 ** 63:
+            raise ParameterError("--seed", args.seed, "an integer in [0, 2**63)")
         if not args.spread:
             raise ParameterError("--spread", None, "at least one NAME=±X% with --monte-carlo")
 

@@ -26,7 +26,7 @@ from .. import render as _render  # noqa: F401  (sets MUJOCO_GL=osmesa before mu
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..errors import ParameterError, check_finite_number
+from ..errors import NonFiniteStateError, ParameterError, check_finite_number
 from ..params import P, ParamSet, assign_to_sets, parse_assignments
 from ..plots import AXIS_COLORS, COLORS, new_figure, save
 from ..reference import flexible_beam as eb
@@ -586,7 +586,6 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
                     move_end=ctl.duration)
     else:
         raise ParameterError("controller", controller, "'thesis' or 'shaped'")
-    from ..errors import NonFiniteStateError
     jac = np.zeros((3, model.nv))
     signals = {
         "tip": Signal(lambda m, d: np.array(tip_coordinates(m, d, jac)), "rad, rad/s, m, m/s, rad"),
@@ -1712,7 +1711,7 @@ def exp_new_controller(ctx: ExperimentContext) -> ExperimentResult:
 # ---------------------------------------------------------------------------------------------
 #: the unit of every metric ``mjarm run flexible`` reports (thesis model, physical arm)
 METRIC_UNITS = {"max_required_torque": "N·m", "max_current": "mA", "max_phi_dot": "rad/s", "max_phi_ddot": "rad/s²",
-                "final_phi": "rad", "settling_time_2pct": "s", "diverged_at": "s", "max_torque": "N·m",
+                "final_phi": "rad", "settling_time_2pct": "s", "max_commanded_current": "mA", "max_torque": "N·m",
                 "settling_time_s": "s", "residual_after_move_rad": "rad", "overshoot_rad": "rad", "wall_time_s": "s"}
 
 
@@ -1792,34 +1791,32 @@ def run(args: argparse.Namespace) -> dict:
         if controller != "thesis":
             raise ParameterError("controller", controller, "'thesis' with --model thesis")
         m = erls.ErlsModel(load, program_constants(prog, t1), zeta=zeta)
-        try:
-            rr = erls.simulate_thesis(m, target=target, kv=kv, kp=kp, input=inp, saturation_mA=sat,
-                                      duration=duration or 5.0, method="rk4")
-            metrics = {"max_required_torque": float(np.max(np.abs(rr.torque_req))),
-                       "max_current": float(np.max(np.abs(rr.current))),
-                       "max_phi_dot": float(np.max(np.abs(rr.phi_dot))),
-                       "max_phi_ddot": float(np.max(np.abs(rr.phi_ddot))),
-                       "final_phi": float(rr.phi[-1]),
-                       "settling_time_2pct": erls.settling_time(rr.t, rr.phi, target,
-                                                                relative_to=abs(target - rr.phi[0])),
-                       "diverged": False}
-            tr = (rr.t, rr.phi, rr.torque_req, rr.current)
-        except (FloatingPointError, OverflowError) as exc:   # divergence only; a ValueError is a bug
-            metrics = {"diverged": True, "error": str(exc)}
-            tr = None
+        rr = erls.simulate_thesis(m, target=target, kv=kv, kp=kp, input=inp, saturation_mA=sat,
+                                  duration=duration or 5.0, method="rk4", on_diverge="truncate")
+        if rr.diverged_at is not None:                  # the CLI's convention for a run that blows up: exit 3
+            raise NonFiniteStateError(SYSTEM, rr.diverged_at, "the thesis model's state (θ, V, θ̇, V̇, P_L)")
+        metrics = {"max_required_torque": float(np.max(np.abs(rr.torque_req))),
+                   "max_current": float(np.max(np.abs(rr.current))),
+                   "max_phi_dot": float(np.max(np.abs(rr.phi_dot))),
+                   "max_phi_ddot": float(np.max(np.abs(rr.phi_ddot))),
+                   "final_phi": float(rr.phi[-1]),
+                   "settling_time_2pct": erls.settling_time(rr.t, rr.phi, target,
+                                                            relative_to=abs(target - rr.phi[0]))}
+        tr = (rr.t, rr.phi, rr.torque_req, rr.current)
     else:
         if zeta:
             raise ParameterError("damping", zeta, "0 with --model physical (structural damping is built in)")
         pr = run_physical(load, controller=controller, target=target, kv=kv, kp=kp, duration=duration,
                           saturate=sat is not None, input=inp, t1=t1, p=prog)
-        metrics = {"diverged_at": pr.diverged_at, "max_current": float(np.nanmax(np.abs(pr.current))),
-                   "max_torque": float(np.nanmax(np.abs(pr.torque))), "final_phi": float(pr.phi[-1])}
+        if pr.diverged_at is not None:
+            raise NonFiniteStateError(SYSTEM, pr.diverged_at, "the physical arm's qpos / qvel")
+        metrics = {"max_current": float(np.max(np.abs(pr.current))),
+                   "max_commanded_current": float(np.max(np.abs(pr.current_commanded))),
+                   "max_torque": float(np.max(np.abs(pr.torque))), "final_phi": float(pr.phi[-1])}
         metrics.update(motion_metrics(pr.t, pr.phi, target, after=pr.meta.get("move_end", pr.t[-1])))
         tr = (pr.t, pr.phi, pr.torque, pr.current)
-        if video and pr.diverged_at is None:
+        if video:
             metrics["video"] = render_run(load, pr, video, exaggerate=exag)
-        elif video:
-            metrics["video"] = f"not rendered: the run turned non-finite at t = {pr.diverged_at:.4g} s"
     metrics["wall_time_s"] = time.perf_counter() - t0
     if getattr(args, "plots", None) and tr is not None:
         fig, ax = new_figure(3, 1, figsize=(7, 6), sharex=True,
