@@ -70,3 +70,72 @@ def test_sweep_refuses_bad_designs_before_running(argv, option, tmp_path, capsys
     err = _err(capsys)
     assert f"invalid parameter {option}=" in err and "Traceback" not in err
     assert not (tmp_path / "sw" / "results.parquet").exists()
+
+
+@pytest.mark.parametrize("argv, name, allowed", [
+    (["run", "rectangular", "--set", "gravity_load_in_TL3=0.5", "--duration", "0.01"], "gravity_load_in_TL3",
+     "0 or 1 (a flag)"),
+    (["run", "revolute", "--set", "d23_sin=0.5", "--duration", "0.05"], "d23_sin", "0 or 1 (a flag)"),
+    (["run", "pogo", "--set", "nbits=8.5", "--duration", "0.2"], "nbits", "a whole number in [1, 24]"),
+    (["run", "agv", "--set", "N_samples=2.5", "--duration", "0.1"], "N_samples", "a whole number in [1, inf]"),
+])
+def test_flags_and_counts_take_whole_values_only(argv, name, allowed, capsys):
+    assert main(argv) == 2
+    err = _err(capsys)
+    assert f"invalid parameter {name}=" in err and allowed in err
+
+
+def test_every_flag_parameter_is_a_0_or_1_whole_value():
+    from mjarm import registry
+    import importlib
+    registry.load_all(strict=True)
+    n = 0
+    for name in registry.SYSTEMS:
+        for ps in getattr(importlib.import_module(f"mjarm.systems.{name}"), "PARAM_SETS", {}).values():
+            for p in ps.values():
+                if p.unit == "flag":
+                    n += 1
+                    assert p.integer and (p.lo, p.hi) == (0.0, 1.0) and p.value in (0.0, 1.0), (name, p.name)
+    assert n >= 6
+
+
+@pytest.mark.parametrize("argv, name", [
+    (["run", "rectangular", "--set", "g=100", "--duration", "0.01"], "g"),                  # no --gravity
+    (["run", "rectangular", "--step", "1,1,1", "--set", "RX=2", "--duration", "0.01"], "RX"),
+    (["run", "revolute", "--set", "g=100", "--duration", "0.05"], "g"),
+    (["run", "revolute", "--step", "1,1,1", "--set", "REF1=2", "--duration", "0.05"], "REF1"),
+    (["run", "agv", "--set", "m_trolley=10", "--duration", "0.1"], "m_trolley"),           # no --trolley
+    (["run", "agv", "--no-friction", "--set", "tau_c=0.5", "--duration", "0.1"], "tau_c"),
+    (["run", "agv", "--set", "Ts=100", "--duration", "0.1"], "Ts"),                         # no --sampled
+    (["run", "pogo", "--set", "Ts=0.02", "--duration", "0.2"], "Ts"),                       # open loop: no sensors
+    (["run", "pogo", "--ideal-sensors", "--duration", "0.2"], "--ideal-sensors"),
+    (["run", "pogo", "--set", "accuracy=0.1", "--duration", "0.2"], "accuracy"),           # feasibility study's
+    (["run", "pogo", "--gear", "6", "--set", "kappa=9", "--duration", "0.2"], "kappa"),
+    (["run", "pogo", "--wheel-mass", "0.3", "--set", "mw=0.2", "--duration", "0.2"], "mw"),
+    (["run", "pickplace", "--cycles", "1", "--set", "Kt=10"], "Kt"),                        # torque drive
+    (["run", "pickplace", "--cycles", "1", "--law", "textbook"], "--law"),                  # mct has one law
+    (["run", "flexible", "--set", "FINTIM=1"], "FINTIM"),
+    (["run", "rectangular", "--step", "", "--duration", "0.01"], "--step"),
+    (["bench", "--system", "pogo", "--steps", "500"], "--steps"),
+])
+def test_an_option_the_case_would_ignore_is_refused(argv, name, capsys):
+    assert main(argv) == 2
+    err = _err(capsys)
+    assert f"invalid parameter {name}=" in err and "allowed" in err, err
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "rectangular", "--gravity", "--set", "g=100", "--duration", "0.01", "--json"],
+    ["run", "pogo", "--controller", "lqr", "--set", "Ts=0.02", "--duration", "0.2", "--json"],
+    ["run", "agv", "--trolley", "--set", "m_trolley=10", "--duration", "0.1", "--json"],
+])
+def test_the_same_options_are_taken_where_they_act(argv, capsys):
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["system"] == argv[1]
+
+
+def test_gain_and_gear_errors_name_the_option(capsys):
+    assert main(["run", "flexible", "--gains", "0,16"]) == 2
+    assert "--gains KV=" in _err(capsys)
+    assert main(["run", "pickplace", "--drive", "motor", "--gear", "0"]) == 2
+    assert "--gear n_theta=" in _err(capsys)

@@ -67,8 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
         except (ImportError, AttributeError):  # pragma: no cover - optional module absent or incomplete
             sp.set_defaults(_main=None)
     bench = sub.add_parser("bench", help="per-step cost: raw mj_step, controlled step, reference (every system)")
-    bench.add_argument("--steps", type=int, default=20000,
-                       help="steps of the rectangular arm's detailed figures (100 to 10000000)")
+    bench.add_argument("--steps", type=int, default=None,
+                       help="steps of the rectangular arm's detailed figures (100 to 10000000; default 20000)")
     bench.add_argument("--system", action="append", default=None, metavar="NAME",
                        help="only this system's case(s) (repeatable; default every system, and the "
                             "rectangular detail when rectangular is included)")
@@ -142,10 +142,14 @@ def main(argv=None) -> int:
         if args.command == "bench":
             from .bench import main as bench_main
             from .sim import mujoco_warnings_into_errors
-            if not 100 <= args.steps <= 10_000_000:
-                raise ParameterError("steps", args.steps, "100 to 10000000")
+            steps = 20000 if args.steps is None else args.steps
+            if not 100 <= steps <= 10_000_000:
+                raise ParameterError("--steps", steps, "an integer in [100, 10000000]")
+            if args.steps is not None and args.system and "rectangular" not in args.system:
+                raise ParameterError("--steps", args.steps, "only with the rectangular arm's detail (add --system "
+                                     "rectangular, or give no --system)")
             with mujoco_warnings_into_errors():
-                return int(bench_main(steps=args.steps, as_json=args.json, systems=args.system))
+                return int(bench_main(steps=steps, as_json=args.json, systems=args.system))
     except ParameterError as exc:
         print(f"mjarm: error: {exc}", file=sys.stderr)
         return 2

@@ -97,9 +97,11 @@ def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: flo
 
 def parse_vector(option: str, text: str | None, n: int, *, lo: float, hi: float, unit: str) -> list[float] | None:
     """Parse ``"a,b,c"`` (a CLI option such as ``--step``) into n finite numbers in [lo, hi]."""
-    if not text:
-        return None
     allowed = f"{n} comma-separated numbers ({unit})"
+    if text is None:
+        return None
+    if not str(text).strip():
+        raise ParameterError(option, text, allowed)
     try:
         values = [float(s) for s in text.split(",")]
     except ValueError:

@@ -42,6 +42,7 @@ class Param:
     lo: float | None = 0.0
     hi: float | None = None
     lo_open: bool = False
+    integer: bool = False       # a count or a flag: only whole values (flags: 0 or 1)
 
     @property
     def si(self) -> float:
@@ -51,6 +52,11 @@ class Param:
     def with_value(self, value) -> "Param":
         """A copy with a new (validated) value in source units."""
         v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open)
+        if self.integer and not v.is_integer():
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            allowed = "0 or 1 (a flag)" if self.unit == "flag" else f"a whole number in [{lo}, {hi}]"
+            raise ParameterError(self.name, value, allowed)
         return dataclasses.replace(self, value=v)
 
     def as_dict(self) -> dict:
@@ -58,9 +64,18 @@ class Param:
                 "source": self.source, "note": self.note}
 
 
-def P(name, value, unit, to_si, si_unit, source, note="", *, lo=0.0, hi=None, lo_open=False) -> Param:
-    """Shorthand constructor for :class:`Param` (keeps parameter tables readable)."""
-    return Param(name, float(value), unit, float(to_si), si_unit, source, note, lo, hi, lo_open)
+_WHOLE_UNITS = ("flag", "bits", "samples")
+
+
+def P(name, value, unit, to_si, si_unit, source, note="", *, lo=0.0, hi=None, lo_open=False,
+      integer: bool | None = None) -> Param:
+    """Shorthand constructor for :class:`Param` (keeps parameter tables readable).  ``integer`` defaults
+    to True for the whole-number units (flag, bits, samples); a flag is 0 or 1."""
+    if integer is None:
+        integer = unit in _WHOLE_UNITS
+    if unit == "flag":
+        lo, hi = 0.0, 1.0
+    return Param(name, float(value), unit, float(to_si), si_unit, source, note, lo, hi, lo_open, integer)
 
 
 class ParamSet(Mapping):
@@ -168,3 +183,9 @@ def refuse_override(p: ParamSet, base: ParamSet, name: str, why: str) -> None:
     (``why`` says where it acts instead)."""
     if p.v(name) != base.v(name):
         raise ParameterError(name, p.v(name), f"{base.v(name):g} here: {why}")
+
+
+def refuse_overrides(p: ParamSet, base: ParamSet, names, why: str) -> None:
+    """:func:`refuse_override` for each of ``names`` (the parameters this case does not read)."""
+    for name in names:
+        refuse_override(p, base, name, why)

@@ -67,7 +67,7 @@ _PARAMS = [
     P("beta_R", 0.0032, "N m s/rad", 1, "N m s/rad", f"{SRC}, eq 6.9 (tau_a2tot)", "right transmission, motor side"),
     P("tau_c", 0.207, "N m", 1, "N m", f"{SRC}, eq 6.9", "Coulomb part, both sides, motor side"),
     P("Ts", 50, "ms", 1e-3, "s", f"{SRC}, §7.3", lo=0, lo_open=True),
-    P("N_samples", 10, "-", 1, "-", f"{SRC}, §7.3"),
+    P("N_samples", 10, "-", 1, "-", f"{SRC}, §7.3", lo=1, integer=True),
     P("Kcw", 23.75, "V/rad", 1, "V/rad", f"{SRC}, eqs 7.22, 7.29", lo_open=True),
     P("R0", 250, "rad/s^2", 1, "rad/s^2", f"{SRC}, §7.3 / eq 7.22", "printed -250 (a braking ramp)"),
     P("ebar", 1.0, "rad/s", 1, "rad/s", f"{SRC}, §7.3", lo=0, lo_open=True),
@@ -1231,6 +1231,13 @@ def run(args: argparse.Namespace) -> dict:
     dur_arg = getattr(args, "duration", None)
     friction = not getattr(args, "no_friction", False)
     trolley = bool(getattr(args, "trolley", False))
+    from ..params import refuse_overrides
+    if not trolley:
+        refuse_overrides(ps, PUBLISHED, ("m_trolley", "x_trolley", "y_trolley"), "the trolley's: add --trolley")
+    if not friction:
+        refuse_overrides(ps, PUBLISHED, ("beta_L", "beta_R", "tau_c"), "the friction model's, which --no-friction removes")
+    if not sampled:
+        refuse_overrides(ps, PUBLISHED, ("Ts",), "the sample time of the --sampled loop")
     if scenario == "step":
         reference, default_dur = StepReference(amplitude), (0.4 if controller == "1" else 1.5)
         if sampled:

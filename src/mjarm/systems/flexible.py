@@ -1741,9 +1741,9 @@ def _parse_gains(s: str):
     try:
         kv, kp = (float(x) for x in str(s).split(","))
     except ValueError:
-        raise ParameterError("gains", s, "KV,KP (two numbers)") from None
-    kv = check_finite_number("KV", kv, lo=0.0, hi=1e3, lo_open=True)
-    kp = check_finite_number("KP", kp, lo=0.0, hi=1e4, lo_open=True)
+        raise ParameterError("--gains", s, "KV,KP (two numbers)") from None
+    kv = check_finite_number("--gains KV", kv, lo=0.0, hi=1e3, lo_open=True)
+    kp = check_finite_number("--gains KP", kp, lo=0.0, hi=1e4, lo_open=True)
     return kv, kp
 
 
@@ -1780,6 +1780,8 @@ def run(args: argparse.Namespace) -> dict:
     exag = check_finite_number("exaggerate", 1.0 if exag_given is None else exag_given, lo=0.0, hi=50.0)
     sets = parse_assignments(getattr(args, "set", None))
     t1, prog = assign_to_sets(sets, TABLE1, PROGRAM)
+    from ..params import refuse_override
+    refuse_override(prog, PROGRAM, "FINTIM", "the listing's run length, which a run takes from --duration")
     params = {"load_kg": load, "target_rad": target, "kv": kv, "kp": kp, "input": inp, "damping": zeta,
               "model": model, "controller": controller, "saturation_mA": sat,
               "set": sets}

@@ -1281,6 +1281,9 @@ def run_cli(args) -> dict:
     law = str(getattr(args, "law", "printed"))
     if law not in LAWS:
         raise ParameterError("--law", law, "one of " + ", ".join(LAWS))
+    if law != "printed" and (ctrl, law) not in _REF_LAW:
+        raise ParameterError("--law", law, f"'printed' with --controller {ctrl} (only pd and ct have a textbook "
+                             f"variant)")
     payload = None if args.payload is None else check_finite_number("--payload", args.payload, lo=0.0, hi=500.0)
     cycles = None
     if args.cycles is not None:
@@ -1296,7 +1299,7 @@ def run_cli(args) -> dict:
         gear = [x.strip() for x in str(gear).split(",")]
         if len(gear) not in (1, 3):
             raise ParameterError("--gear", args.gear, "one ratio or three comma-separated (θ,α,β), each in (0, 1e4]")
-        gear = [check_finite_number(n, x, lo=0.0, hi=1e4, lo_open=True) for n, x in zip(GEAR_NAMES, gear)]
+        gear = [check_finite_number(f"--gear {n}", x, lo=0.0, hi=1e4, lo_open=True) for n, x in zip(GEAR_NAMES, gear)]
     sets = parse_assignments(getattr(args, "set", None))
     for name, value in sets.items():
         if name in GAINS and name not in gains_used(ctrl):
@@ -1304,6 +1307,9 @@ def run_cli(args) -> dict:
             raise ParameterError(name, value, f"one of {', '.join(gains_used(ctrl))} with --controller {ctrl} "
                                  f"({name} is a gain of {', '.join(users)})")
     p, gains, motor = assign_to_sets(sets, PHYSICAL, GAINS, MOTOR)
+    if drive != "motor":
+        from ..params import refuse_overrides
+        refuse_overrides(motor, MOTOR, tuple(MOTOR), "the motor drive's constants: add --drive motor")
     rn = run(ctrl, law=law, payload=payload, cycles=cycles, drive=drive, gear=gear, p=p, gains=gains, motor=motor)
     mot = motor_with_gears(gear, motor)
     out = {"system": SYSTEM,

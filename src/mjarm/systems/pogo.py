@@ -1124,8 +1124,27 @@ def add_run_arguments(parser) -> None:
     parser.add_argument("--video", default=None, metavar="FILE", help="render the run to an mp4 (OSMesa)")
 
 
+#: parameters a single ``mjarm run pogo`` never reads (the free swing's, the feasibility study's)
+RUN_UNUSED = ("a0_swing", "Fs", "L_dft", "accuracy", "a_hi", "V_feas", "kappa_min", "kappa_max",
+              "wheel_mass_min", "wheel_mass_max")
+#: the sensor models' parameters (read by the closed loops with sensor models only)
+SENSOR_PARAMS = ("Ts", "encoder_res", "VsecperDeg", "gyro_gain", "nbits")
+
+
 def _resolve(args):
-    (p,) = apply_set_arguments(getattr(args, "set", None), param_set(getattr(args, "params", "as-run")))
+    from ..params import refuse_overrides
+    base = param_set(getattr(args, "params", "as-run"))
+    (p,) = apply_set_arguments(getattr(args, "set", None), base)
+    refuse_overrides(p, base, RUN_UNUSED, "the free-swing / feasibility studies' (mjarm reproduce, mjarm sweep pogo)")
+    if args.controller == "none":
+        refuse_overrides(p, base, SENSOR_PARAMS, "the sensor models', read by --controller bangbang or lqr")
+        if args.ideal_sensors:
+            raise ParameterError("--ideal-sensors", True, "only with --controller bangbang or lqr (the open loop "
+                                 "reads no sensors)")
+    if args.gear is not None:
+        refuse_overrides(p, base, ("kappa",), "given by --gear")
+    if args.wheel_mass is not None:
+        refuse_overrides(p, base, ("mw",), "given by --wheel-mass")
     angle = check_finite_number("--angle", args.angle, lo=-180.0, hi=180.0)
     kappa = None if args.gear is None else check_finite_number("--gear", args.gear, lo=0.0, lo_open=True, hi=100.0)
     mw = None if args.wheel_mass is None else check_finite_number("--wheel-mass", args.wheel_mass, lo=0.0,

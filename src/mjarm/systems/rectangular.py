@@ -25,7 +25,7 @@ from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
-from ..params import P, ParamSet, apply_set_arguments, refuse_override
+from ..params import P, ParamSet, apply_set_arguments, refuse_override, refuse_overrides
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
 from ..sim import Signal, StateGuard, simulate
@@ -478,6 +478,10 @@ def _resolve(args) -> tuple[ParamSet, float, list | None]:
                                      f"(errata E000-R05)")
     load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     targets = parse_vector("--step", args.step, 3, lo=-10.0, hi=10.0, unit="inches")
+    if not getattr(args, "gravity", False):
+        refuse_overrides(p, base, ("g", "gravity_load_in_TL3"), "the gravity runs' constants: add --gravity")
+    if targets is not None:
+        refuse_overrides(p, base, ("RX", "RY", "RZ"), "the default step; --step gives the commanded move")
     return p, load, targets
 
 

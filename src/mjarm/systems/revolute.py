@@ -33,7 +33,7 @@ from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
-from ..params import P, ParamSet, apply_set_arguments, refuse_override
+from ..params import P, ParamSet, apply_set_arguments, refuse_override, refuse_overrides
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
 from ..sim import Signal, simulate
@@ -1264,6 +1264,10 @@ def _resolve(args):
     load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     delay3 = check_finite_number("--delay3", args.delay3, lo=0.0, hi=5.0)
     targets = parse_vector("--step", args.step, 3, lo=-3.0, hi=3.0, unit="rad")
+    if not getattr(args, "gravity", False):
+        refuse_overrides(p, base, ("g", "load_gravity"), "the gravity runs' constants: add --gravity")
+    if targets is not None:
+        refuse_overrides(p, base, ("REF1", "REF2", "REF3"), "the default step; --step gives the commanded move")
     return p, load, delay3, targets
 
 
