@@ -139,3 +139,16 @@ def test_gain_and_gear_errors_name_the_option(capsys):
     assert "--gains KV=" in _err(capsys)
     assert main(["run", "pickplace", "--drive", "motor", "--gear", "0"]) == 2
     assert "--gear n_theta=" in _err(capsys)
+
+
+@pytest.mark.parametrize("argv, option, kind", [
+    (["run", "rectangular", "--load", "abc"], "--load", "a number"),
+    (["bench", "--steps", "1e3"], "--steps", "a whole number"),
+    (["sweep", "rectangular", "--monte-carlo", "abc"], "--monte-carlo", "a whole number"),
+])
+def test_a_value_that_is_not_a_number_is_named_in_the_packages_form(argv, option, kind, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    err = _err(capsys)
+    assert f"invalid parameter {option}=" in err and f"allowed {kind}" in err

@@ -30,7 +30,13 @@ class _Parser(argparse.ArgumentParser):
         # exponent form too, so "--amplitude -1e9" reaches the range check like "--amplitude -1"
         self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
+    _BAD_NUMBER = re.compile(r"argument (\S+?)(?:/\S+)?: invalid (float|int) value: (.*)$")
+
     def error(self, message):  # argparse's own errors: exit 2 with one line
+        m = self._BAD_NUMBER.match(message)
+        if m:                   # in the package's own form: the option, the value, what is allowed
+            kind = "a number" if m.group(2) == "float" else "a whole number written without an exponent"
+            message = f"invalid parameter {m.group(1)}={m.group(3)}: allowed {kind}"
         self.print_usage(sys.stderr)
         print(f"mjarm: error: {message}", file=sys.stderr)
         raise SystemExit(2)
