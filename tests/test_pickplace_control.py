@@ -190,8 +190,10 @@ def test_mujoco_loop_equals_independent_integration(case):
 def test_controller_step_writes_into_its_buffers(name, law):
     """Per step the laws write into buffers made at construction (the desired trajectory by
     ``Trajectory.into``, errors, q̇_r, q̈_r, S, τ, the â update); what still allocates is the lambdified
-    model's return value.  Traced over 1000 calls after a warm-up: nothing left behind beyond 64 B and a
-    peak below 1.6 kB (measured 904-1384 B; with the temporaries it was 1144-2768 B)."""
+    model's return value.  Traced over windows of 1000 calls after a warm-up, the best of three (a
+    one-time event elsewhere in the process, such as a cache filled or a collection, lands in one window
+    only): nothing left behind beyond 64 B and a peak below 1.6 kB (measured 904-1384 B; with the
+    temporaries it was 1144-2768 B)."""
     import tracemalloc
     model = pp.build(timestep=1e-3)
     d = mujoco.MjData(model)
@@ -200,15 +202,21 @@ def test_controller_step_writes_into_its_buffers(name, law):
     for _ in range(200):
         ctl(model, d)
         d.time += 1e-3
+    windows = []
     tracemalloc.start()
-    tracemalloc.reset_peak()
-    cur0, _ = tracemalloc.get_traced_memory()
-    for _ in range(1000):
-        ctl(model, d)
-        d.time += 1e-3
-    cur, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    assert cur - cur0 < 64 and peak - cur0 < 1600, (cur - cur0, peak - cur0)
+    try:
+        for _ in range(3):
+            tracemalloc.reset_peak()
+            cur0, _ = tracemalloc.get_traced_memory()
+            for _ in range(1000):
+                ctl(model, d)
+                d.time += 1e-3
+            cur, peak = tracemalloc.get_traced_memory()
+            windows.append((cur - cur0, peak - cur0))
+    finally:
+        tracemalloc.stop()
+    left, peak = min(w[0] for w in windows), min(w[1] for w in windows)
+    assert left < 64 and peak < 1600, windows
 
 
 def test_trajectory_into_equals_the_call_bit_for_bit():

@@ -261,10 +261,10 @@ def _args(**kw):
     return parser.parse_args(argv)
 
 
-@pytest.mark.parametrize("kw,name", [(dict(drive="servo"), "--drive"), (dict(drive="motor", gear=-5), "n_theta"),
-                                     (dict(drive="motor", gear="0,1,2"), "n_theta"),
+@pytest.mark.parametrize("kw,name", [(dict(drive="servo"), "--drive"), (dict(drive="motor", gear=-5), "--gear n_theta"),
+                                     (dict(drive="motor", gear="0,1,2"), "--gear n_theta"),
                                      (dict(drive="motor", gear="1,2"), "--gear"),
-                                     (dict(drive="motor", gear="nan"), "n_theta"),
+                                     (dict(drive="motor", gear="nan"), "--gear n_theta"),
                                      (dict(gear=100), "--gear")])
 def test_bad_drive_input_raises_parameter_error(kw, name):
     with pytest.raises(ParameterError) as ei:
