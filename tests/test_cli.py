@@ -152,3 +152,13 @@ def test_a_value_that_is_not_a_number_is_named_in_the_packages_form(argv, option
     assert e.value.code == 2
     err = _err(capsys)
     assert f"invalid parameter {option}=" in err and f"allowed {kind}" in err
+
+
+def test_reproduce_through_the_cli_runs_one_experiment(tmp_path, capsys):
+    """The main job's entry point (``mjarm reproduce``) with its own flags (``--no-video`` is a boolean
+    ``video``, not a path) on one quick experiment: exit 0 and a results file."""
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--no-video", "--only", "flexible.hydraulic_step", "--jobs", "1",
+                 "--out", str(out)]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["summary"]["experiments_run"] == 1 and doc["summary"]["problems"] == []

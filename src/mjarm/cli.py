@@ -109,10 +109,10 @@ def _check_output_paths(args) -> None:
     from pathlib import Path
     for option, attr, what in (("--plots", "plots", "the plots"), ("--out", "out", "the output")):
         val = getattr(args, attr, None)
-        if val is not None:
+        if isinstance(val, str):
             _writable_dir(option, val, what)
     video = getattr(args, "video", None)
-    if video is not None:
+    if isinstance(video, str):          # reproduce's --no-video is a flag of the same name
         if not str(video).strip() or Path(video).name in ("", ".", ".."):
             raise ParameterError("--video", video, "a file path such as out/move.mp4")
         if Path(video).is_dir():
