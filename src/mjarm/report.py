@@ -1196,9 +1196,11 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
     import_errors = load_systems()
     exps = select(registry.EXPERIMENTS.values(), quick=quick, only=only)
     if not exps and not import_errors:
-        have = ", ".join(sorted(registry.EXPERIMENTS)) or "none registered"
+        pool = [e for e in registry.EXPERIMENTS.values() if e.quick or not quick]
+        have = ", ".join(sorted(e.id for e in pool)) or "none registered"
         raise ParameterError("only" if only else "quick", only if only else quick,
-                             f"a selection matching at least one experiment id (registered: {have})")
+                             f"a selection matching at least one {'quick ' if quick else ''}experiment id "
+                             f"({'quick' if quick else 'registered'}: {have})")
     out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     for name in ("results.json", "report.md", "index.html", "screenshot.png"):
