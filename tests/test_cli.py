@@ -63,7 +63,7 @@ def test_a_flexible_run_that_turns_non_finite_exits_3_saying_when(argv, capsys):
     (["sweep", "rectangular", "--no-progress", "--no-plots", "--monte-carlo", "2", "--spread", "Kt=±10%",
       "--seed", "-1"], "--seed"),
     (["sweep", "rectangular", "--no-progress", "--no-plots", "--grid", "Kt=12:15:2", "--seed", "5"], "--seed"),
-    (["sweep", "rectangular", "--no-progress", "--no-plots", "--grid", "Kt=-5:-1:2"], "Kt"),
+    (["sweep", "rectangular", "--no-progress", "--no-plots", "--grid", "Kt=-5:-1:2"], "--grid Kt"),
 ])
 def test_sweep_refuses_bad_designs_before_running(argv, option, tmp_path, capsys):
     assert main(argv + ["--out", str(tmp_path / "sw")]) == 2

@@ -736,10 +736,14 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
     if len(set(names)) != len(names):
         raise ParameterError("factor", names, "each factor once")
     ad.validate(names, metrics)
+    option = "--grid" if design.kind == "grid" else "--spread"
     for f in design.factors:            # both ends of every factor inside its parameter's allowed range
         if f.name in tuple(base):
             for end in (f.lo, f.hi):
-                base.replace(**{f.name: end})       # raises ParameterError naming the parameter and its range
+                try:
+                    base.replace(**{f.name: end})
+                except ParameterError as exc:
+                    raise ParameterError(f"{option} {f.name}", end, exc.allowed) from None
     options = dict(options or {})
     for k, v in options.items():
         if k not in ad.OPTIONS:
