@@ -209,3 +209,16 @@ def test_a_crashing_chunk_is_retried_on_rerun(tmp_path, monkeypatch):
     second = S.run_sweep("rectangular", _mc(6), out_dir=tmp_path, **kw)
     assert second.complete and second.computed == [1] and second.skipped == [0, 2]
     assert second.table["run_id"].tolist() == list(range(6))
+
+
+def test_a_cases_design_is_checked_by_its_values_not_its_placeholder_bounds(tmp_path):
+    """A "cases" design (explicit rows, as the Monte Carlo experiments build it) carries placeholder factor
+    bounds (0, 0); the up-front range check reads its rows: valid rows run, an invalid one is refused."""
+    ok = S.Design("cases", (S.Factor("Kt", 0.0, 0.0), S.Factor("R", 0.0, 0.0)), cases=((14.4, 0.91), (15.0, 0.85)))
+    res = S.run_sweep("rectangular", ok, out_dir=tmp_path / "ok", metrics=["move_time_s"], options=FAST,
+                      progress=False, plots=False)
+    assert res.table["status"].tolist() == ["ok", "ok"]
+    bad = S.Design("cases", (S.Factor("Kt", 0.0, 0.0),), cases=((14.4,), (-1.0,)))
+    with pytest.raises(ParameterError, match=r"case Kt=-1\.0"):
+        S.run_sweep("rectangular", bad, out_dir=tmp_path / "bad", metrics=["move_time_s"], options=FAST,
+                    progress=False, plots=False)

@@ -736,14 +736,20 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
     if len(set(names)) != len(names):
         raise ParameterError("factor", names, "each factor once")
     ad.validate(names, metrics)
-    option = "--grid" if design.kind == "grid" else "--spread"
-    for f in design.factors:            # both ends of every factor inside its parameter's allowed range
-        if f.name in tuple(base):
-            for end in (f.lo, f.hi):
+    # both ends of every factor inside its parameter's allowed range (a "cases" design: its values' extremes)
+    option = {"grid": "--grid", "monte_carlo": "--spread"}.get(design.kind, "case")
+    if design.kind == "cases":
+        vals = np.array(design.cases, float).reshape(len(design.cases), len(names))
+        ends = [(n, (float(vals[:, i].min()), float(vals[:, i].max()))) for i, n in enumerate(names)] if len(vals) else []
+    else:
+        ends = [(f.name, (f.lo, f.hi)) for f in design.factors]
+    for name, lohi in ends:
+        if name in tuple(base):
+            for end in lohi:
                 try:
-                    base.replace(**{f.name: end})
+                    base.replace(**{name: end})
                 except ParameterError as exc:
-                    raise ParameterError(f"{option} {f.name}", end, exc.allowed) from None
+                    raise ParameterError(f"{option} {name}", end, exc.allowed) from None
     options = dict(options or {})
     for k, v in options.items():
         if k not in ad.OPTIONS:
