@@ -162,3 +162,33 @@ def test_reproduce_through_the_cli_runs_one_experiment(tmp_path, capsys):
                  "--out", str(out)]) == 0
     doc = json.loads((out / "results.json").read_text())
     assert doc["summary"]["experiments_run"] == 1 and doc["summary"]["problems"] == []
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--metric", "move_time_s", "--max-chunks", "0"], "--max-chunks"),
+    (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--metric", "critical_load", "--option", "cl_tol=0"],
+     "--option cl_tol"),
+    (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--set", "Kt=13"], "--set Kt"),        # a factor, not a set
+    (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--metric", "move_time_s", "--option", "cl_tol=0.01"],
+     "--option cl_tol"),                                                                   # no bisection to tune
+])
+def test_sweep_refuses_contradictory_or_unread_settings(argv, option, tmp_path, capsys):
+    assert main(argv + ["--no-progress", "--no-plots", "--out", str(tmp_path / "sw")]) == 2
+    err = _err(capsys)
+    assert f"invalid parameter {option}=" in err and "Traceback" not in err
+
+
+def test_reproduce_refuses_an_empty_selection(tmp_path, capsys):
+    assert main(["reproduce", "--no-video", "--only", "", "--out", str(tmp_path / "r")]) == 2
+    assert "--only" in _err(capsys)
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["run", "rectangular", "--load", "-inf"], "--load"),
+    (["run", "flexible", "--gains", "-1,16"], "--gains KV"),
+])
+def test_negative_values_and_lists_reach_the_range_check(argv, option, capsys):
+    """"-inf" and "-1,16" are values, not options: the range check names them (argparse took them for
+    options and said only 'expected one argument')."""
+    assert main(argv) == 2
+    assert f"invalid parameter {option}=" in _err(capsys)

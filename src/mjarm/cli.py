@@ -28,7 +28,9 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         # argparse takes "-1e9" for an option (its negative-number pattern has no exponent): accept the
         # exponent form too, so "--amplitude -1e9" reaches the range check like "--amplitude -1"
-        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+        num = r"(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)"
+        # and "-inf", and lists that start negative ("--step -1,1,1", "--gains -1,16"): values, not options
+        self._negative_number_matcher = re.compile(rf"^-{num}(?:,\s*[-+]?{num})*$", re.IGNORECASE)
 
     _BAD_NUMBER = re.compile(r"argument (\S+?)(?:/\S+)?: invalid (float|int) value: (.*)$")
 

@@ -114,8 +114,10 @@ def select(experiments, *, quick: bool = False, only: str | None = None) -> list
     exps = sorted(experiments, key=lambda e: e.id)
     if quick:
         exps = [e for e in exps if e.quick]
-    if only:
+    if only is not None:
         pats = [p.strip() for p in only.split(",") if p.strip()]
+        if not pats:            # an empty selection is a mistake, not "everything"
+            raise ParameterError("--only", only, "comma-separated patterns of experiment ids, e.g. 'revolute.*'")
         exps = [e for e in exps if any(fnmatch.fnmatchcase(e.id, p) for p in pats)]
     return exps
 

@@ -755,6 +755,14 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
         if k not in ad.OPTIONS:
             raise ParameterError("--option", k, "one of " + ", ".join(ad.OPTIONS))
         check_finite_number(f"--option {k}", v, lo=0.0)
+        if k == "cl_tol" and not v > 0:
+            raise ParameterError(f"--option {k}", v, "a positive bisection tolerance")
+    overlap = sorted(set(sets) & set(names))
+    if overlap:
+        raise ParameterError(f"--set {overlap[0]}", sets[overlap[0]], "unset: it is a factor of the design "
+                             "(--grid/--spread set its values)")
+    if max_chunks is not None and not (isinstance(max_chunks, int) and max_chunks >= 1):
+        raise ParameterError("--max-chunks", max_chunks, "an integer >= 1 (omit it to compute every chunk)")
     if engine not in ENGINES:
         raise ParameterError("--engine", engine, "one of " + ", ".join(ENGINES))
     if fmt not in FORMATS:
@@ -1099,6 +1107,9 @@ def main(args) -> int:
     design = design_from_args(args, ad, base)
     options = parse_assignments(args.option)
     metrics = args.metric or None
+    for k, v in options.items():        # the CLI's own rule: an option the chosen metrics never read is refused
+        if k.startswith("cl_") and "critical_load" not in (metrics or getattr(ad, "DEFAULT_METRICS", ())):
+            raise ParameterError(f"--option {k}", v, "only with --metric critical_load (a setting of its bisection)")
     out = args.out
     if out is None:
         tag = hashlib.sha256(json.dumps([args.system, args.params, sets, design.as_dict(), metrics, options,
