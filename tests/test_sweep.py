@@ -222,3 +222,16 @@ def test_a_cases_design_is_checked_by_its_values_not_its_placeholder_bounds(tmp_
     with pytest.raises(ParameterError, match=r"case Kt=-1\.0"):
         S.run_sweep("rectangular", bad, out_dir=tmp_path / "bad", metrics=["move_time_s"], options=FAST,
                     progress=False, plots=False)
+
+
+def test_a_directory_holding_another_sweep_is_refused_or_replaced_as_asked(tmp_path):
+    """A user's directory holding a different sweep is refused (never deleted); a caller that owns its
+    directory (the report's experiments, after an mjarm update changed the code version) replaces it."""
+    a = S.Design("grid", (S.Factor("Kt", 14.4, 15.0, 2),))
+    b = S.Design("grid", (S.Factor("Kt", 14.4, 15.0, 3),))
+    kw = dict(metrics=["move_time_s"], options=FAST, progress=False, plots=False)
+    S.run_sweep("rectangular", a, out_dir=tmp_path, **kw)
+    with pytest.raises(ParameterError, match="one holding this same sweep"):
+        S.run_sweep("rectangular", b, out_dir=tmp_path, **kw)
+    res = S.run_sweep("rectangular", b, out_dir=tmp_path, replace_stale=True, **kw)
+    assert len(res.table) == 3 and res.computed == [0] and res.table["status"].eq("ok").all()

@@ -43,6 +43,7 @@ import math
 import os
 import platform
 import re
+import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -692,6 +693,7 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
               gravity: bool = False, options=None, engine: str = "auto", workers: int = 1,
               scheduler: str | None = None, chunk_size: int = DEFAULT_CHUNK, fmt: str = "parquet",
               method: str = "auto", progress: bool = True, plots: bool = True, max_chunks: int | None = None,
+              replace_stale: bool = False,
               on_chunk: Callable | None = None, references: dict | None = None) -> SweepResult:
     """Run (or resume) a sweep and write its table, metadata and plots into ``out_dir``.
 
@@ -707,6 +709,9 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
         chunk_size: runs per chunk (one batch; the unit of resume).
         method: "auto" (batch when the factors allow it), "batch", "serial".
         max_chunks: compute at most this many chunks in this call (a run budget), then stop.
+        replace_stale: an ``out_dir`` holding a *different* sweep (other inputs or another code version) is
+            emptied and recomputed instead of refused (for directories the caller owns, such as the
+            report's; the CLI refuses, so a user's results are never deleted).
         on_chunk: ``on_chunk(index, frame)`` after each chunk is written (may raise to stop).
         references: ``{metric: [(label, value), ...]}`` drawn on the Monte Carlo histograms.
     Returns:
@@ -791,14 +796,16 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
             "chunk_size": chunk_size, "format": fmt, "method": method}
     fp = _fingerprint(defn)
     out = Path(out_dir)
-    chunks_dir = out / "chunks"
-    chunks_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out / "sweep.json"
     if meta_path.exists():
         old = json.loads(meta_path.read_text())
         if old.get("fingerprint") != fp:
-            raise ParameterError("--out", str(out), f"an empty directory, or one holding this same sweep "
-                                 f"(it holds sweep {old.get('fingerprint', '?')[:12]}, this is {fp[:12]})")
+            if not replace_stale:
+                raise ParameterError("--out", str(out), f"an empty directory, or one holding this same sweep "
+                                     f"(it holds sweep {old.get('fingerprint', '?')[:12]}, this is {fp[:12]})")
+            shutil.rmtree(out)              # the caller's own scratch (a report experiment): start afresh
+    chunks_dir = out / "chunks"
+    chunks_dir.mkdir(parents=True, exist_ok=True)
     nchunk = (nrun + chunk_size - 1) // chunk_size
     ext = "parquet" if fmt == "parquet" else "csv"
     cpath = lambda i: chunks_dir / f"chunk-{i:05d}.{ext}"  # noqa: E731
@@ -1217,6 +1224,7 @@ _RECT_SOURCE = "seed 000 (Kalogiros 1987, NPS thesis)"
 
 
 def rectangular_monte_carlo(n: int, *, seed: int = 0, out_dir, engine: str = "batch", workers: int = 1,
+                            replace_stale: bool = False,
                             chunk_size: int | None = None, progress: bool = False) -> dict:
     """The Monte Carlo tolerance study of the rectangular arm plus the thesis' four corner cases.
 
@@ -1234,7 +1242,8 @@ def rectangular_monte_carlo(n: int, *, seed: int = 0, out_dir, engine: str = "ba
                for name, (f, thesis, _fig) in R.ROBUSTNESS_CASES.items()]
     cases = Design("cases", tuple(Factor(k, 0.0, 0.0) for k in names),
                    cases=tuple(tuple(c[1]) for c in corners) + tuple(tuple(r) for r in samples))
-    res = run_sweep("rectangular", cases, out_dir=out_dir, metrics=["move_time_s", "critical_load"],
+    res = run_sweep("rectangular", cases, out_dir=out_dir, replace_stale=replace_stale,
+                    metrics=["move_time_s", "critical_load"],
                     engine=engine, workers=workers, chunk_size=chunk_size or len(cases.cases),
                     plots=False, progress=progress)
     df = res.table
@@ -1254,7 +1263,7 @@ def exp_rectangular_monte_carlo(ctx: ExperimentContext) -> ExperimentResult:
                            "ch. VI.C, Figs 6.22-6.39")
     t0 = time.perf_counter()
     out = Path(ctx.out_dir) / "sweep_monte_carlo"      # ctx.out_dir: the system's directory
-    st = rectangular_monte_carlo(n, out_dir=out)
+    st = rectangular_monte_carlo(n, out_dir=out, replace_stale=True)     # the report's own directory
     sw, smp, cr = st["result"], st["samples"], st["corner_rows"]
     for (name, _vals, thesis), (_, row) in zip(st["corners"], cr.iterrows()):
         res.add(Comparison(f"{eid}.corner.{name}", _RECT_SOURCE, "ch. VI.C, Figs 6.26-6.39" if name != "nominal"
@@ -1322,7 +1331,8 @@ def exp_pogo_fine_map(ctx: ExperimentContext) -> ExperimentResult:
     design = Design("grid", tuple(parse_grid(list(grid))))
     volts = pogo.PUBLISHED.si("V_feas")
     out = Path(ctx.out_dir) / "sweep_fine_map"
-    sw = run_sweep("pogo", design, out_dir=out, metrics=["max_angle_deg", "fine_angle_deg", "inertia_ratio"],
+    sw = run_sweep("pogo", design, out_dir=out, replace_stale=True,
+                   metrics=["max_angle_deg", "fine_angle_deg", "inertia_ratio"],
                    options={"fine": 0.01, "volts": volts}, plots=ctx.plots, progress=False)
     t = sw.table[sw.table["status"] == "ok"]
     best = t.loc[t["fine_angle_deg"].idxmax()]
@@ -1365,7 +1375,7 @@ def exp_revolute_delay_map(ctx: ExperimentContext) -> ExperimentResult:
     grid = REVOLUTE_REPORT_GRID if not ctx.quick else ("delay3=0:0.15:2", "load=0:0.195:2")
     design = Design("grid", tuple(parse_grid(list(grid))))
     out = Path(ctx.out_dir) / "sweep_delay3_map"
-    sw = run_sweep("revolute", design, out_dir=out, params="published", gravity=True,
+    sw = run_sweep("revolute", design, out_dir=out, replace_stale=True, params="published", gravity=True,
                    metrics=["move_time_s", "joint2_min_position_rad", "joint2_reverse_s"], plots=ctx.plots,
                    progress=False)
     t = sw.table
@@ -1409,6 +1419,7 @@ REVOLUTE_MC_CLI = ("mjarm sweep revolute --monte-carlo 10000 --spread Kt=±10% -
 
 
 def revolute_monte_carlo(n: int, *, seed: int = 0, out_dir, engine: str = "batch", workers: int = 1,
+                         replace_stale: bool = False,
                          chunk_size: int | None = None, progress: bool = False) -> dict:
     """The Monte Carlo tolerance study of the revolute arm plus the thesis' four corner cases.
 
@@ -1426,7 +1437,8 @@ def revolute_monte_carlo(n: int, *, seed: int = 0, out_dir, engine: str = "batch
                for name, (f, thesis, _fig) in REVOLUTE_CORNERS.items()]
     cases = Design("cases", tuple(Factor(k, 0.0, 0.0) for k in names),
                    cases=tuple(tuple(c[1]) for c in corners) + tuple(tuple(r) for r in samples))
-    res = run_sweep("revolute", cases, out_dir=out_dir, params="published", metrics=["move_time_s", "critical_load"],
+    res = run_sweep("revolute", cases, out_dir=out_dir, replace_stale=replace_stale, params="published",
+                    metrics=["move_time_s", "critical_load"],
                     options={"duration": V.DURATION}, engine=engine, workers=workers, chunk_size=chunk_size or len(cases.cases), plots=False,
                     progress=progress)
     df = res.table
@@ -1446,7 +1458,7 @@ def exp_revolute_monte_carlo(ctx: ExperimentContext) -> ExperimentResult:
     res = ExperimentResult(eid, "revolute", "Monte Carlo tolerance study (Kt, Kv, R, L ±10 %, no gravity)",
                            "ch. IX.B.1.c, Figs 9.22-9.39")
     t0 = time.perf_counter()
-    st = revolute_monte_carlo(n, out_dir=Path(ctx.out_dir) / "sweep_monte_carlo")
+    st = revolute_monte_carlo(n, out_dir=Path(ctx.out_dir) / "sweep_monte_carlo", replace_stale=True)
     sw, smp, cr = st["result"], st["samples"], st["corner_rows"]
     for (name, _vals, thesis), (_, row) in zip(st["corners"], cr.iterrows()):
         res.add(Comparison(f"{eid}.corner.{name}", src, REVOLUTE_CORNERS[name][2],
