@@ -120,7 +120,10 @@ def _best(fn, repeats=3):
     return min(fn() for _ in range(repeats))
 
 
-def measure(steps: int = 20000) -> dict:
+DEFAULT_STEPS = 20000      # the rectangular detail's step count: 0.2 s simulated at 10 µs
+
+
+def measure(steps: int = DEFAULT_STEPS) -> dict:
     from .controllers import CurveFollower
     from .systems import rectangular as R
 
@@ -198,11 +201,19 @@ def cases_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(*, steps: int = 20000, as_json: bool = False, systems=None, detail: bool | None = None) -> int:
-    """``mjarm bench``: the rectangular arm in detail (unless ``systems`` excludes it), then every system's case."""
+def main(*, steps: int | None = None, as_json: bool = False, systems=None) -> int:
+    """``mjarm bench``: the rectangular arm in detail (unless ``systems`` excludes it), then every system's case.
+
+    ``steps``: the detail's step count (default :data:`DEFAULT_STEPS`); refused when the detail does not run."""
+    from .errors import ParameterError
+    detail = not systems or "rectangular" in systems
+    if steps is not None and not detail:
+        raise ParameterError("--steps", steps, "only with the rectangular arm's detail (add --system rectangular, "
+                             "or give no --system)")
+    steps = DEFAULT_STEPS if steps is None else steps
+    if not (isinstance(steps, int) and 100 <= steps <= 10_000_000):
+        raise ParameterError("--steps", steps, "an integer in [100, 10000000]")
     cases = system_cases(systems)
-    if detail is None:
-        detail = not systems or "rectangular" in systems
     rows = [measure_case(c) for c in cases]
     r = measure(steps) if detail else None
     if as_json:

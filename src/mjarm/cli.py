@@ -150,14 +150,8 @@ def main(argv=None) -> int:
         if args.command == "bench":
             from .bench import main as bench_main
             from .sim import mujoco_warnings_into_errors
-            steps = 20000 if args.steps is None else args.steps
-            if not 100 <= steps <= 10_000_000:
-                raise ParameterError("--steps", steps, "an integer in [100, 10000000]")
-            if args.steps is not None and args.system and "rectangular" not in args.system:
-                raise ParameterError("--steps", args.steps, "only with the rectangular arm's detail (add --system "
-                                     "rectangular, or give no --system)")
             with mujoco_warnings_into_errors():
-                return int(bench_main(steps=steps, as_json=args.json, systems=args.system))
+                return int(bench_main(steps=args.steps, as_json=args.json, systems=args.system))
     except ParameterError as exc:
         print(f"mjarm: error: {exc}", file=sys.stderr)
         return 2

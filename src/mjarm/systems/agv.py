@@ -31,7 +31,8 @@ from ..actuators import DCMotorDrive
 from ..controllers.curve_following import JointEncoders
 from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, load_spec
-from ..params import P, ParamSet
+from ..bench import BenchCase
+from ..params import P, ParamSet, refuse_overrides
 from ..reference import agv as ref
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
@@ -1231,7 +1232,6 @@ def run(args: argparse.Namespace) -> dict:
     dur_arg = getattr(args, "duration", None)
     friction = not getattr(args, "no_friction", False)
     trolley = bool(getattr(args, "trolley", False))
-    from ..params import refuse_overrides
     if not trolley:
         refuse_overrides(ps, PUBLISHED, ("m_trolley", "x_trolley", "y_trolley"), "the trolley's: add --trolley")
     if not friction:
@@ -1324,10 +1324,9 @@ def summarize(out: dict) -> str:
 def bench_cases():
     """``mjarm bench``: controller 2's motor-speed step without friction (MuJoCo, wheels on the floor) vs the
     linear closed loop (python-control), the pair the ``steps`` experiment cross-validates."""
-    from ..bench import BenchCase
     ps = PUBLISHED
     model = lambda: build_model(ps, friction=False)[0]      # noqa: E731
-    h = model().opt.timestep
+    h = build_spec(ps, friction=False).option.timestep     # the step the run takes (no compile, no settling)
     d = derived(ps)
     loop = ref.controller(2, Kcw=ps.si("Kcw")) * ref.motor_plant(Jt=d["J_straight"], Ra=d["Ra"], La=d["La"],
                                                                  Kw=ps.si("Kw"), Km=ps.si("Km"))

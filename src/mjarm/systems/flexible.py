@@ -26,8 +26,9 @@ from .. import render as _render  # noqa: F401  (sets MUJOCO_GL=osmesa before mu
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..bench import BenchCase
 from ..errors import NonFiniteStateError, ParameterError, check_finite_number
-from ..params import P, ParamSet, assign_to_sets, parse_assignments
+from ..params import P, ParamSet, assign_to_sets, parse_assignments, refuse_override
 from ..plots import AXIS_COLORS, COLORS, new_figure, save
 from ..reference import flexible_beam as eb
 from ..reference import flexible_erls as erls
@@ -1780,7 +1781,6 @@ def run(args: argparse.Namespace) -> dict:
     exag = check_finite_number("exaggerate", 1.0 if exag_given is None else exag_given, lo=0.0, hi=50.0)
     sets = parse_assignments(getattr(args, "set", None))
     t1, prog = assign_to_sets(sets, TABLE1, PROGRAM)
-    from ..params import refuse_override
     refuse_override(prog, PROGRAM, "FINTIM", "the listing's run length, which a run takes from --duration")
     params = {"load_kg": load, "target_rad": target, "kv": kv, "kp": kp, "input": inp, "damping": zeta,
               "model": model, "controller": controller, "saturation_mA": sat,
@@ -1820,7 +1820,7 @@ def run(args: argparse.Namespace) -> dict:
         if video:
             metrics["video"] = render_run(load, pr, video, exaggerate=exag)
     metrics["wall_time_s"] = time.perf_counter() - t0
-    if getattr(args, "plots", None) and tr is not None:
+    if getattr(args, "plots", None):
         fig, ax = new_figure(3, 1, figsize=(7, 6), sharex=True,
                              title=f"Flexible link, {model} model, {controller} controller, load {load:g} kg")
         for a, y, lab in zip(ax[:, 0], tr[1:], ("Φ [rad]", "torque [N·m]", "current [mA]")):
@@ -1855,7 +1855,6 @@ def summarize(out: dict) -> str:
 def bench_cases():
     """``mjarm bench``: the physical arm under the shaped hub servo (hydraulic callback) and the ERLS twin
     under the thesis controller vs the numpy ERLS program (the ``erls_twin`` cross-validation)."""
-    from ..bench import BenchCase
     load = 2.115
     me = erls.ErlsModel(load)
     return [

@@ -28,7 +28,8 @@ import numpy as np
 from ..actuators import TorqueCommandMotorDrive, TorqueDrive
 from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
-from ..params import P, ParamSet, assign_to_sets, parse_assignments
+from ..bench import BenchCase
+from ..params import P, ParamSet, assign_to_sets, parse_assignments, refuse_overrides
 from ..reference import pickplace as ref
 from ..reference import pickplace_motor as refm
 from ..reference.pickplace_dynamics import ADAPTIVE, ArmDynamics, composite_link3
@@ -1308,7 +1309,6 @@ def run_cli(args) -> dict:
                                  f"({name} is a gain of {', '.join(users)})")
     p, gains, motor = assign_to_sets(sets, PHYSICAL, GAINS, MOTOR)
     if drive != "motor":
-        from ..params import refuse_overrides
         refuse_overrides(motor, MOTOR, tuple(MOTOR), "the motor drive's constants: add --drive motor")
     rn = run(ctrl, law=law, payload=payload, cycles=cycles, drive=drive, gear=gear, p=p, gains=gains, motor=motor)
     mot = motor_with_gears(gear, motor)
@@ -1354,7 +1354,6 @@ def summarize(out: dict) -> str:
 def bench_cases():
     """``mjarm bench``: the modified computed torque and the adaptive law (torque drive) in MuJoCo vs the
     numpy RK4 of the same law on the sympy model (``reference_run``), part of a 5-s cycle."""
-    from ..bench import BenchCase
     cases = []
     for controller, what in (("mct", "modified computed torque (Slotine-Li)"), ("adaptive", "adaptive Slotine-Li")):
         cases.append(BenchCase(

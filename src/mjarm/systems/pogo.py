@@ -39,7 +39,8 @@ import numpy as np
 from ..actuators import DCMotorDrive
 from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
-from ..params import P, ParamSet, apply_set_arguments
+from ..bench import BenchCase
+from ..params import P, ParamSet, apply_set_arguments, refuse_overrides
 from ..reference import pogo as ref
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
@@ -145,8 +146,14 @@ def constants(p: ParamSet = AS_RUN, **over) -> ref.Constants:
 # ----------------------------------------------------------------------------------------------
 # Model
 # ----------------------------------------------------------------------------------------------
+#: MuJoCo step [s]: Euler at 0.5 ms, 1/20 of the motor's L/R (appendix A2 'LmoverRm = 0.01') and of the
+#: control sample time Ts = 10 ms (models/pogo/README.md item 7; the free-swing experiment's convergence
+#: table halves it from 2 ms to 0.25 ms)
+TIMESTEP = 5e-4
+
+
 def build_spec(p: ParamSet = AS_RUN, *, kappa: float | None = None, mw: float | None = None,
-               c_rr: float | None = None, timestep: float = 5e-4, integrator: str = "euler",
+               c_rr: float | None = None, timestep: float = TIMESTEP, integrator: str = "euler",
                scene: bool = False) -> mujoco.MjSpec:
     """``models/pogo`` as an MjSpec with every parameter-dependent number rewritten from ``p``.
 
@@ -265,7 +272,7 @@ class GridRollout:
     ``chunk_s`` and a run stops once it is decided (α1 ≤ 0: reached upright; α1 ≥ 90°: fell).
     """
 
-    def __init__(self, p: ParamSet, kappas, mws, *, timestep: float = 5e-4, nthread: int = 2,
+    def __init__(self, p: ParamSet, kappas, mws, *, timestep: float = TIMESTEP, nthread: int = 2,
                  chunk_s: float = 0.25):
         self.kappas = np.asarray(kappas, float)
         self.mws = np.asarray(mws, float)
@@ -276,7 +283,7 @@ class GridRollout:
                    timestep=timestep, nthread=nthread, chunk_s=chunk_s)
 
     @classmethod
-    def from_params(cls, psets, *, timestep: float = 5e-4, nthread: int = 2, chunk_s: float = 0.25) -> "GridRollout":
+    def from_params(cls, psets, *, timestep: float = TIMESTEP, nthread: int = 2, chunk_s: float = 0.25) -> "GridRollout":
         """One model per ParamSet (any parameters may differ, the model structure is the same)."""
         self = cls.__new__(cls)
         self.kappas = np.array([q.si("kappa") for q in psets])
@@ -475,7 +482,7 @@ def plot_feasibility(fm: dict, out_dir: Path, stem: str) -> list[Path]:
 # ----------------------------------------------------------------------------------------------
 # Free swing (sec. 3, figs 10-12, appendix C)
 # ----------------------------------------------------------------------------------------------
-def free_swing(p: ParamSet = AS_RUN, *, kappa=None, mw=None, integrator="euler", timestep=5e-4,
+def free_swing(p: ParamSet = AS_RUN, *, kappa=None, mw=None, integrator="euler", timestep=TIMESTEP,
                duration=None) -> dict:
     """0 V (shorted) swing from a0_swing; frequency by the appendix-C DFT and by zero crossings."""
     Fs, L = p.v("Fs"), int(p.v("L_dft"))
@@ -647,7 +654,7 @@ def exp_crossval(ctx: ExperimentContext) -> ExperimentResult:
             xr = ref.integrate(c, x0, tr.t, volts=V)
             errs.append(float(np.max(np.abs(tr["x"][:, 0] - xr[:, 0]))))
         table[name] = errs
-        k = hs.index(5e-4)
+        k = hs.index(TIMESTEP)
         res.crossval[f"{name}_max_alpha1_error_h0.5ms"] = {"max_error": errs[k],
                                                            "tolerance": 1e-3 if V == 0 else 2e-2, "unit": "rad"}
         res.crossval[f"{name}_error_ratio_per_halving"] = {
@@ -907,7 +914,7 @@ def make_law(p: ParamSet = AS_RUN, *, mode: str = "bangbang", ideal: bool = Fals
 
 
 def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: bool = False, duration: float = 3.0,
-                  timestep: float = 5e-4, impulse=None, nthread: int = 2) -> dict:
+                  timestep: float = TIMESTEP, impulse=None, nthread: int = 2) -> dict:
     """Closed-loop runs from many initial (α1, α̇1) at once: rollouts of Ts, the law vectorised.
 
     ``impulse``: optional array of angular impulses H [N·m·s] on the rod at t = 0 (the pendulum at
@@ -988,7 +995,7 @@ def design_feasibility_angle(p: ParamSet = AS_RUN, *, volts: float | None = None
 
 
 def run_recovery(p: ParamSet = AS_RUN, *, a0_deg: float, mode: str = "bangbang", ideal: bool = False,
-                 duration: float = 4.0, kappa=None, mw=None, timestep: float = 5e-4):
+                 duration: float = 4.0, kappa=None, mw=None, timestep: float = TIMESTEP):
     """One closed-loop MuJoCo run from rest at a0 (single-run path through mjarm.sim.simulate)."""
     m = build(p, kappa=kappa, mw=mw, timestep=timestep)
     law = make_law(p, mode=mode, ideal=ideal, kappa=kappa, mw=mw)
@@ -1132,7 +1139,6 @@ SENSOR_PARAMS = ("Ts", "encoder_res", "VsecperDeg", "gyro_gain", "nbits")
 
 
 def _resolve(args):
-    from ..params import refuse_overrides
     base = param_set(getattr(args, "params", "as-run"))
     (p,) = apply_set_arguments(getattr(args, "set", None), base)
     refuse_overrides(p, base, RUN_UNUSED, "the free-swing / feasibility studies' (mjarm reproduce, mjarm sweep pogo)")
@@ -1286,19 +1292,20 @@ class SweepAdapter:
 def bench_cases():
     """``mjarm bench``: the free swing at 0 V (MuJoCo vs the report's equations, DOP853: the pair the
     free-swing experiment cross-validates) and the sampled balance recovery (no time-domain reference)."""
-    from ..bench import BenchCase
     p = AS_RUN
     x0 = [p.si("a0_swing"), 0.0, 0.0, 0.0, 0.0]
     c = constants(p)
+    h = TIMESTEP
     return [
-        BenchCase(system=SYSTEM, name="free swing 0 V", duration_s=2.0, model=lambda: build(p, timestep=5e-4),
-                  run_what="shorted motor (0 V), Euler at 0.5 ms (mj_run)",
-                  run=lambda T: mj_run(build(p, timestep=5e-4), x0, duration=T, volts=0.0),
-                  reference_what="the report's equations, DOP853 rtol 1e-11, states every 0.5 ms "
+        BenchCase(system=SYSTEM, name="free swing 0 V", duration_s=2.0, model=lambda: build(p),
+                  run_what=f"shorted motor (0 V), Euler at {h * 1e3:g} ms (mj_run)",
+                  run=lambda T: mj_run(build(p), x0, duration=T, volts=0.0),
+                  reference_what=f"the report's equations, DOP853 rtol 1e-11, states every {h * 1e3:g} ms "
                                  "(reference.pogo.integrate)",
-                  reference=lambda T: ref.integrate(c, x0, np.arange(0.0, T + 2.5e-4, 5e-4))),
-        BenchCase(system=SYSTEM, name="balance recovery", duration_s=1.0, model=lambda: build(p, timestep=5e-4),
-                  run_what="bang-bang + LQR balance law with sensor models from 5°, Euler at 0.5 ms (run_recovery)",
+                  reference=lambda T: ref.integrate(c, x0, np.arange(0.0, T + h / 2, h))),
+        BenchCase(system=SYSTEM, name="balance recovery", duration_s=1.0, model=lambda: build(p),
+                  run_what=f"bang-bang + LQR balance law with sensor models from 5°, Euler at {h * 1e3:g} ms "
+                           "(run_recovery)",
                   run=lambda T: run_recovery(p, a0_deg=5.0, duration=T),
                   reference_what="none (the closed loop is checked sensors vs ideal sensors, not against an "
                                  "integration)")]

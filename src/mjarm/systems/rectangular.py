@@ -25,6 +25,7 @@ from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
+from ..bench import BenchCase
 from ..params import P, ParamSet, apply_set_arguments, refuse_override, refuse_overrides
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
@@ -562,7 +563,6 @@ def render_move(mv: Move, path, p: ParamSet, *, load: float = 0.0, gravity: bool
 
 def bench_cases():
     """``mjarm bench``: the unloaded move (App. B as run) in MuJoCo vs the DSL replay."""
-    from ..bench import BenchCase
     return [BenchCase(system=SYSTEM, name="unloaded move", duration_s=0.04,
                       model=lambda: build(AS_RUN, timestep=MUJOCO_TIMESTEP).model,
                       run_what="curve follower, dcmotor, Euler at 10 µs (run)",

@@ -33,6 +33,7 @@ from ..errors import ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
+from ..bench import BenchCase
 from ..params import P, ParamSet, apply_set_arguments, refuse_override, refuse_overrides
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
@@ -1338,7 +1339,6 @@ def critical_load_cli(args) -> dict:
 
 def bench_cases():
     """``mjarm bench``: the unloaded gravity move (App. J) in MuJoCo vs the listing's numpy replay."""
-    from ..bench import BenchCase
     return [BenchCase(system=SYSTEM, name="unloaded move, gravity", duration_s=0.2,
                       model=lambda: build(PUBLISHED, gravity=True).model,
                       run_what="curve follower, dcmotor, Euler at 50 µs (run)",
