@@ -135,9 +135,12 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         _check_output_paths(args)
         if args.command in ("run", "critical-load"):
+            from .params import parse_assignments, recording_reads, refuse_unread
             from .sim import mujoco_warnings_into_errors
-            with mujoco_warnings_into_errors():
+            overrides = parse_assignments(getattr(args, "set", None))
+            with mujoco_warnings_into_errors(), recording_reads() as read:
                 out = args._handler(args)
+            refuse_unread(overrides, read, f"`mjarm {args.command} {args.system}` with these options")
             _print(out, getattr(args, "json", False), args._summary)
             return 0
         if args.command == "params":

@@ -10,6 +10,7 @@ parameter's allowed range and return a new set; models are then rebuilt from the
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from collections.abc import Iterator, Mapping
@@ -78,6 +79,24 @@ def P(name, value, unit, to_si, si_unit, source, note="", *, lo=0.0, hi=None, lo
     return Param(name, float(value), unit, float(to_si), si_unit, source, note, lo, hi, lo_open, integer)
 
 
+#: the open :func:`recording_reads` sets (usually none: then a read costs one truthiness test)
+_RECORDERS: list[set] = []
+
+
+@contextlib.contextmanager
+def recording_reads():
+    """Record the names of every parameter read (``p[name]``, ``p.v``, ``p.si``) from any
+    :class:`ParamSet` inside the block: ``with recording_reads() as names: ...``.  Building, copying,
+    ``--set`` and the refusal checks do not count as reads, nor does ``as_dict`` (JSON output).  The CLI
+    uses it to refuse a ``--set`` the run never read (:func:`refuse_unread`)."""
+    names: set = set()
+    _RECORDERS.append(names)
+    try:
+        yield names
+    finally:                    # by identity: two recorders can hold equal sets
+        del _RECORDERS[next(i for i, r in enumerate(_RECORDERS) if r is names)]
+
+
 class ParamSet(Mapping):
     """An immutable, named set of :class:`Param` keyed by name."""
 
@@ -89,10 +108,20 @@ class ParamSet(Mapping):
 
     # Mapping protocol
     def __getitem__(self, key: str) -> Param:
+        if _RECORDERS:
+            for names in _RECORDERS:
+                names.add(key)
+        return self._param(key)
+
+    def _param(self, key: str) -> Param:
+        """``self[key]`` without counting as a read (for building, ``--set`` and checks)."""
         try:
             return self._p[key]
         except KeyError:
             raise UnknownParameterError(key, self._p) from None
+
+    def __contains__(self, key) -> bool:
+        return key in self._p
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._p)
@@ -115,12 +144,12 @@ class ParamSet(Mapping):
         """A new set with some values replaced (source units); unknown names raise ParameterError."""
         new = dict(self._p)
         for k, val in values.items():
-            new[k] = self[k].with_value(val)
+            new[k] = self._param(k).with_value(val)
         return ParamSet(label or self.name, new, description=self.description)
 
     def scaled(self, *, label: str | None = None, **factors) -> "ParamSet":
         """A new set with values multiplied by factors (e.g. ``Kt=1.1``)."""
-        return self.replace(label=label, **{k: self.v(k) * f for k, f in factors.items()})
+        return self.replace(label=label, **{k: self._param(k).value * f for k, f in factors.items()})
 
     def values(self):  # type: ignore[override]
         return self._p.values()
@@ -181,11 +210,23 @@ def apply_set_arguments(items: list[str] | None, *sets: ParamSet) -> tuple[Param
 def refuse_override(p: ParamSet, base: ParamSet, name: str, why: str) -> None:
     """ParameterError if ``--set`` changed ``name`` from ``base``'s value where it would have no effect
     (``why`` says where it acts instead)."""
-    if p.v(name) != base.v(name):
-        raise ParameterError(name, p.v(name), f"{base.v(name):g} here: {why}")
+    new, old = p._param(name).value, base._param(name).value     # a check, not a read
+    if new != old:
+        raise ParameterError(name, new, f"{old:g} here: {why}")
 
 
 def refuse_overrides(p: ParamSet, base: ParamSet, names, why: str) -> None:
     """:func:`refuse_override` for each of ``names`` (the parameters this case does not read)."""
     for name in names:
         refuse_override(p, base, name, why)
+
+
+def refuse_unread(values: Mapping[str, float], read: set, what: str) -> None:
+    """ParameterError for the first ``--set`` name in ``values`` that the run (``what``) never read
+    (:func:`recording_reads`): an override with no effect is refused, not dropped silently.  The
+    systems refuse the known cases before running (:func:`refuse_overrides`, with the reason); this
+    catches the rest after the run."""
+    for name, value in values.items():
+        if name not in read:
+            raise ParameterError(name, value, f"no override here: {what} never reads {name}, so it would "
+                                 "have had no effect")

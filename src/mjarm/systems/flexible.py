@@ -1749,36 +1749,36 @@ def _parse_gains(s: str):
 
 
 def run(args: argparse.Namespace) -> dict:
-    load = check_finite_number("load", getattr(args, "load", 0.0), lo=0.0, hi=20.0)
-    target = check_finite_number("target", getattr(args, "target", 1.0), lo=-3.0, hi=3.0)
+    load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=20.0)
+    target = check_finite_number("--target", getattr(args, "target", 1.0), lo=-3.0, hi=3.0)
     gains = getattr(args, "gains", None)
     kv, kp = _parse_gains("8,16" if gains is None else gains)
-    zeta = check_finite_number("damping", getattr(args, "damping", 0.0), lo=0.0, hi=5.0)
+    zeta = check_finite_number("--damping", getattr(args, "damping", 0.0), lo=0.0, hi=5.0)
     inp_given = getattr(args, "input", None)
     inp = "step" if inp_given is None else inp_given
     if inp not in ("step", "planned"):
-        raise ParameterError("input", inp, "'step' or 'planned'")
+        raise ParameterError("--input", inp, "'step' or 'planned'")
     model = getattr(args, "model", "thesis")
     controller = getattr(args, "controller", "thesis")
     if model not in ("thesis", "physical"):
-        raise ParameterError("model", model, "'thesis' or 'physical'")
+        raise ParameterError("--model", model, "'thesis' or 'physical'")
     if controller not in ("thesis", "shaped"):
-        raise ParameterError("controller", controller, "'thesis' or 'shaped'")
+        raise ParameterError("--controller", controller, "'thesis' or 'shaped'")
     if controller == "shaped" and gains is not None:
-        raise ParameterError("gains", gains, "unset with --controller shaped (its gains come from the linearized arm)")
+        raise ParameterError("--gains", gains, "unset with --controller shaped (its gains come from the linearized arm)")
     if controller == "shaped" and inp_given is not None:
-        raise ParameterError("input", inp_given, "unset with --controller shaped (it plans its own shaped move)")
+        raise ParameterError("--input", inp_given, "unset with --controller shaped (it plans its own shaped move)")
     sat = 15.0 if getattr(args, "saturate", False) or controller == "shaped" else None
     duration = getattr(args, "duration", None)
     if duration is not None:
-        duration = check_finite_number("duration", duration, lo=1e-3, hi=30.0)
+        duration = check_finite_number("--duration", duration, lo=1e-3, hi=30.0)
     video = getattr(args, "video", None)
     exag_given = getattr(args, "exaggerate", None)
     if video is not None and model != "physical":
-        raise ParameterError("video", video, "only with --model physical (the thesis model has no geometry to render)")
+        raise ParameterError("--video", video, "only with --model physical (the thesis model has no geometry to render)")
     if exag_given is not None and video is None:
-        raise ParameterError("exaggerate", exag_given, "only with --video FILE (it scales the rendered bending)")
-    exag = check_finite_number("exaggerate", 1.0 if exag_given is None else exag_given, lo=0.0, hi=50.0)
+        raise ParameterError("--exaggerate", exag_given, "only with --video FILE (it scales the rendered bending)")
+    exag = check_finite_number("--exaggerate", 1.0 if exag_given is None else exag_given, lo=0.0, hi=50.0)
     sets = parse_assignments(getattr(args, "set", None))
     t1, prog = assign_to_sets(sets, TABLE1, PROGRAM)
     refuse_override(prog, PROGRAM, "FINTIM", "the listing's run length, which a run takes from --duration")
@@ -1791,7 +1791,7 @@ def run(args: argparse.Namespace) -> dict:
     t0 = time.perf_counter()
     if model == "thesis":
         if controller != "thesis":
-            raise ParameterError("controller", controller, "'thesis' with --model thesis")
+            raise ParameterError("--controller", controller, "'thesis' with --model thesis")
         m = erls.ErlsModel(load, program_constants(prog, t1), zeta=zeta)
         rr = erls.simulate_thesis(m, target=target, kv=kv, kp=kp, input=inp, saturation_mA=sat,
                                   duration=duration or 5.0, method="rk4", on_diverge="truncate")
@@ -1807,7 +1807,7 @@ def run(args: argparse.Namespace) -> dict:
         tr = (rr.t, rr.phi, rr.torque_req, rr.current)
     else:
         if zeta:
-            raise ParameterError("damping", zeta, "0 with --model physical (structural damping is built in)")
+            raise ParameterError("--damping", zeta, "0 with --model physical (structural damping is built in)")
         pr = run_physical(load, controller=controller, target=target, kv=kv, kp=kp, duration=duration,
                           saturate=sat is not None, input=inp, t1=t1, p=prog)
         if pr.diverged_at is not None:
