@@ -259,3 +259,54 @@ def test_cli_unstable_run_exits_3_with_mujocos_own_words(capfd):
     err = capfd.readouterr().err
     assert "mjWARN_BADCTRL" in err and "(MuJoCo: Nan, Inf or huge value in CTRL" in err
     assert not any(line.startswith("WARNING:") for line in err.splitlines())
+
+
+@pytest.mark.parametrize("which, method, delay", [(1, "tustin", 0), (2, "tustin", 0), (2, "zoh", 1),
+                                                  (2, "matched", 0)])
+def test_speed_loop_sample_is_the_cascade_of_its_sections(which, method, delay):
+    """SpeedLoop.update on a random error sequence equals scipy's lfilter run section by section on the
+    same discretized sections (python-control's C(z), an implementation that shares nothing with the
+    in-place recursion), for both motors, with the one-sample delay shifting the output (rtol 1e-12)."""
+    from scipy.signal import lfilter
+    Ts = 0.05
+    loop = agv.SpeedLoop(which, period=Ts, method=method, delay=delay)
+    loop.reset_filter()
+    rng = np.random.default_rng(7)
+    e = rng.normal(0.0, 5.0, (400, 2))
+    got = np.array([loop.update(el, er) for el, er in e])
+    want = e.copy()
+    for sec in agv.ref.controller_sections(which):
+        cz = agv.ref.discretize(sec, Ts, method)
+        num = np.atleast_1d(np.asarray(cz.num[0][0], float))
+        den = np.atleast_1d(np.asarray(cz.den[0][0], float))
+        num = np.concatenate([np.zeros(len(den) - len(num)), num])     # C(z) in powers of z: align
+        want = lfilter(num, den, want, axis=0)
+    if delay:
+        want = np.vstack([np.zeros((1, 2)), want[:-1]])
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.max(np.abs(want)))
+
+
+def test_speed_loop_step_allocates_no_containers():
+    """The continuous loop runs every 0.1 ms physics step: its sections' state is updated in place.
+    Traced over windows of 1000 calls after a warm-up, the best of three: nothing left behind beyond
+    64 B and a peak below 1 kB (the float temporaries of the arithmetic; the list-based version
+    allocated two lists per section per step)."""
+    import tracemalloc
+    model, data = agv.build_model()
+    loop = agv.SpeedLoop(2, period=model.opt.timestep, reference=agv.StepReference(1.0))
+    loop.reset(model, data)
+    for _ in range(200):
+        loop(model, data)
+    windows = []
+    tracemalloc.start()
+    try:
+        for _ in range(3):
+            tracemalloc.reset_peak()
+            cur0, _ = tracemalloc.get_traced_memory()
+            for _ in range(1000):
+                loop(model, data)
+            cur, peak = tracemalloc.get_traced_memory()
+            windows.append((cur - cur0, peak - cur0))
+    finally:
+        tracemalloc.stop()
+    assert min(w[0] for w in windows) < 64 and min(w[1] for w in windows) < 1000, windows

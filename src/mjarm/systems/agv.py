@@ -277,33 +277,42 @@ class SpeedLoop:
 
     def reset_filter(self) -> None:
         """Zero the controller's state (each section's previous input and output, the held sample)."""
-        ns = len(self.coef)
-        self.sec = [tuple(float(c) for c in row) for row in self.coef]
-        self.u_prev = [[0.0, 0.0] for _ in range(ns)]     # each section's previous input (left, right)
-        self.y_prev = [[0.0, 0.0] for _ in range(ns)]     # and previous output
+        # one mutable row per section: b0, b1, a1, then the previous input and output of each motor
+        # (u_l, u_r, y_l, y_r), updated in place so a sample allocates no containers
+        self._rows = [[float(b0), float(b1), float(a1), 0.0, 0.0, 0.0, 0.0] for b0, b1, a1 in self.coef]
+        self._pending = [0.0, 0.0]          # the volts held back one sample (delay=1)
+        self._u = [0.0, 0.0]                # this sample's volts (left, right)
         self.k = 0
-        self.pending = (0.0, 0.0)
 
-    def update(self, err_left: float, err_right: float):
+    def _sample(self, err_left: float, err_right: float) -> list:
+        """One sample of C(z) into ``self._u``: each section y_k = b0 x_k + b1 x_k-1 − a1 y_k-1 (the
+        first-order sections of :func:`mjarm.reference.agv.first_order_coeffs`), both motors at once."""
+        xl, xr = err_left, err_right
+        for row in self._rows:
+            b0, b1, a1 = row[0], row[1], row[2]
+            yl = b0 * xl + b1 * row[3] - a1 * row[5]
+            yr = b0 * xr + b1 * row[4] - a1 * row[6]
+            row[3], row[4], row[5], row[6] = xl, xr, yl, yr
+            xl, xr = yl, yr
+        u, pend = self._u, self._pending
+        if self.delay:
+            u[0], u[1], pend[0], pend[1] = pend[0], pend[1], xl, xr
+        else:
+            u[0], u[1] = xl, xr
+        return u
+
+    def update(self, err_left: float, err_right: float) -> tuple[float, float]:
         """One sample of C(z) on the motor-speed errors r - phi_m' [rad/s] -> armature volts (left, right)
         (with ``delay=1`` the volts computed one sample earlier)."""
-        x = [err_left, err_right]
-        for i, (b0, b1, a1) in enumerate(self.sec):
-            up, yp = self.u_prev[i], self.y_prev[i]
-            y = [b0 * x[0] + b1 * up[0] - a1 * yp[0], b0 * x[1] + b1 * up[1] - a1 * yp[1]]
-            self.u_prev[i], self.y_prev[i] = x, y
-            x = y
-        if self.delay:
-            u, self.pending = self.pending, (x[0], x[1])
-            return u
-        return x
+        u = self._sample(err_left, err_right)
+        return u[0], u[1]
 
     def __call__(self, model, data):
-        # plain floats: this runs every physics step in the continuous loop
+        # plain floats, state updated in place: this runs every physics step in the continuous loop
         if self.k % self.every == 0:
             rl, rr = self.reference(data.time)
             qv = data.qvel
-            u = self.update(rl - self.gl * qv[self.dl], rr - self.gr * qv[self.dr])
+            u = self._sample(rl - self.gl * qv[self.dl], rr - self.gr * qv[self.dr])
             data.ctrl[self.cl] = u[0]
             data.ctrl[self.cr] = u[1]
         self.k += 1
