@@ -171,6 +171,10 @@ def test_reproduce_through_the_cli_runs_one_experiment(tmp_path, capsys):
     (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--set", "Kt=13"], "--set Kt"),        # a factor, not a set
     (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--metric", "move_time_s", "--option", "cl_tol=0.01"],
      "--option cl_tol"),                                                                   # no bisection to tune
+    (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--metric", "move_time_s", "--set", "g=400"], "g"),  # no --gravity
+    (["sweep", "rectangular", "--grid", "g=300:400:2", "--metric", "move_time_s"], "--grid"),             # as a factor
+    (["sweep", "revolute", "--grid", "Kt=12:15:2", "--set", "DELT=1e-5"], "DELT"),        # the DSL replay's step
+    (["sweep", "revolute", "--monte-carlo", "4", "--spread", "load_gravity=0:1"], "--spread"),
 ])
 def test_sweep_refuses_contradictory_or_unread_settings(argv, option, tmp_path, capsys):
     assert main(argv + ["--no-progress", "--no-plots", "--out", str(tmp_path / "sw")]) == 2

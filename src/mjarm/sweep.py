@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MjarmError, ParameterError, check_finite_number
-from .params import ParamSet, parse_assignments
+from .params import ParamSet, parse_assignments, refuse_override
 
 SCHEMA = "mjarm-sweep/1"
 ENGINES = ("auto", "batch", "processes", "dask")
@@ -215,6 +215,10 @@ class RectangularAdapter:
     def factor_names(self) -> tuple[str, ...]:
         return tuple(self.R.AS_RUN) + ("load",)
 
+    def unread_parameters(self, p: ParamSet, gravity: bool) -> dict[str, str]:
+        """Parameters a run with ``gravity`` does not read (``rectangular.unread_parameters``)."""
+        return self.R.unread_parameters(gravity=gravity)
+
     def nominal(self, p: ParamSet, name: str) -> float:
         return 0.0 if name == "load" else p.v(name)
 
@@ -352,6 +356,10 @@ class RevoluteAdapter:
 
     def factor_names(self) -> tuple[str, ...]:
         return tuple(self.V.PUBLISHED) + ("load", "delay3")
+
+    def unread_parameters(self, p: ParamSet, gravity: bool) -> dict[str, str]:
+        """Parameters a run of ``p`` with ``gravity`` does not read (``revolute.unread_parameters``)."""
+        return self.V.unread_parameters(p, gravity=gravity)
 
     def nominal(self, p: ParamSet, name: str) -> float:
         return 0.0 if name in ("load", "delay3") else p.v(name)
@@ -1112,6 +1120,14 @@ def main(args) -> int:
         args.params = getattr(ad, "DEFAULT_PARAMS", "as-run")
     base = ad.base(args.params, sets)
     design = design_from_args(args, ad, base)
+    unread = getattr(ad, "unread_parameters", None)
+    if unread is not None:              # as `mjarm run`: an override or a factor the runs never read is refused
+        plain = ad.base(args.params, {})
+        for name, why in unread(base, bool(getattr(args, "gravity", False))).items():
+            refuse_override(base, plain, name, why)
+            if name in {f.name for f in design.factors}:
+                opt = "--grid" if design.kind == "grid" else "--spread"
+                raise ParameterError(opt, name, f"a factor the runs read: {name} is not read here ({why})")
     options = parse_assignments(args.option)
     metrics = args.metric or None
     for k, v in options.items():        # the CLI's own rule: an option the chosen metrics never read is refused

@@ -26,7 +26,7 @@ from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
 from ..bench import BenchCase
-from ..params import P, ParamSet, apply_set_arguments, refuse_override, refuse_overrides
+from ..params import P, ParamSet, apply_set_arguments, refuse_override
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
 from ..sim import Signal, StateGuard, simulate
@@ -472,17 +472,25 @@ def add_run_arguments(parser) -> None:
     parser.add_argument("--video", default=None, metavar="FILE", help="render the move to an mp4 (OSMesa)")
 
 
+def unread_parameters(*, gravity: bool, step_given: bool = False) -> dict[str, str]:
+    """The parameters a MuJoCo run with these options does not read, each with where it acts instead
+    (``mjarm run`` and ``mjarm sweep`` refuse an override of any of them)."""
+    out = {"DELT": f"the DSL replay's RK4 step; the MuJoCo run steps at {MUJOCO_TIMESTEP:g} s (errata E000-R05)"}
+    if not gravity:
+        out.update(dict.fromkeys(("g", "gravity_load_in_TL3"), "the gravity runs' constants: add --gravity"))
+    if step_given:
+        out.update(dict.fromkeys(("RX", "RY", "RZ"), "the default step; --step gives the commanded move"))
+    return out
+
+
 def _resolve(args) -> tuple[ParamSet, float, list | None]:
     base = param_set(args.params)
     (p,) = apply_set_arguments(args.set, base)
-    refuse_override(p, base, "DELT", f"the DSL replay's RK4 step; the MuJoCo run steps at {MUJOCO_TIMESTEP:g} s "
-                                     f"(errata E000-R05)")
     load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     targets = parse_vector("--step", args.step, 3, lo=-10.0, hi=10.0, unit="inches")
-    if not getattr(args, "gravity", False):
-        refuse_overrides(p, base, ("g", "gravity_load_in_TL3"), "the gravity runs' constants: add --gravity")
-    if targets is not None:
-        refuse_overrides(p, base, ("RX", "RY", "RZ"), "the default step; --step gives the commanded move")
+    for name, why in unread_parameters(gravity=getattr(args, "gravity", False),
+                                       step_given=targets is not None).items():
+        refuse_override(p, base, name, why)
     return p, load, targets
 
 

@@ -34,7 +34,7 @@ from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
 from ..bench import BenchCase
-from ..params import P, ParamSet, apply_set_arguments, refuse_override, refuse_overrides
+from ..params import P, ParamSet, apply_set_arguments, refuse_override
 from ..registry import ExperimentContext, System, experiment, register_system
 from ..results import Comparison, ExperimentResult
 from ..sim import Signal, simulate
@@ -1256,19 +1256,29 @@ def add_run_arguments(parser) -> None:
     parser.add_argument("--video", default=None, metavar="FILE", help="render the move to an mp4 (OSMesa)")
 
 
+def unread_parameters(p: ParamSet, *, gravity: bool, step_given: bool = False) -> dict[str, str]:
+    """The parameters a run of ``p`` with these options does not read, each with where it acts instead
+    (``mjarm run`` and ``mjarm sweep`` refuse an override of any of them)."""
+    out = {}
+    if not replay_only(p):
+        out["DELT"] = ("the DSL replay's RK4 step, which a MuJoCo run does not use (the listing's SIN(CR3) or "
+                       "lagged-coupling forms run in the replay)")
+    if not gravity:
+        out.update(dict.fromkeys(("g", "load_gravity"), "the gravity runs' constants: add --gravity"))
+    if step_given:
+        out.update(dict.fromkeys(("REF1", "REF2", "REF3"), "the default step; --step gives the commanded move"))
+    return out
+
+
 def _resolve(args):
     base = param_set(args.params)
     (p,) = apply_set_arguments(args.set, base)
-    if not replay_only(p):
-        refuse_override(p, base, "DELT", "the DSL replay's RK4 step, which a MuJoCo run does not use (the listing's "
-                                         "SIN(CR3) or lagged-coupling forms run in the replay)")
     load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX)
     delay3 = check_finite_number("--delay3", args.delay3, lo=0.0, hi=5.0)
     targets = parse_vector("--step", args.step, 3, lo=-3.0, hi=3.0, unit="rad")
-    if not getattr(args, "gravity", False):
-        refuse_overrides(p, base, ("g", "load_gravity"), "the gravity runs' constants: add --gravity")
-    if targets is not None:
-        refuse_overrides(p, base, ("REF1", "REF2", "REF3"), "the default step; --step gives the commanded move")
+    for name, why in unread_parameters(p, gravity=getattr(args, "gravity", False),
+                                       step_given=targets is not None).items():
+        refuse_override(p, base, name, why)
     return p, load, delay3, targets
 
 
