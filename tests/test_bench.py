@@ -58,6 +58,25 @@ def test_measure_case_recovers_a_known_per_step_cost():
     assert r["run_over_raw"] == pytest.approx(r["run_step_us"] / r["raw_mj_step_us"])
 
 
+def test_a_closed_form_reference_is_timed_as_one_whole_call():
+    """A reference whose cost does not grow with T (here 30 ms whatever T: a closed-form evaluation) has no
+    2T − T difference to measure (it is noise of either sign, which the difference method refuses when it
+    is not positive); flagged ``reference_closed_form`` it is timed as the whole call, 30 ms
+    per 1 s simulated, against the run's 20 ms: 1.5 (rtol 0.3)."""
+    def run(T):
+        time.sleep(0.030 + 0.020 * T)
+
+    def reference(T):
+        time.sleep(0.030)
+
+    kw = dict(system="test", name="closed", run_what="sleeps", model=_model, run=run, duration_s=1.0,
+              reference_what="constant cost", reference=reference)
+    r = bench.measure_case(bench.BenchCase(**kw, reference_closed_form=True), repeats=2)
+    assert r["reference_timing"] == "whole call (closed form)"
+    assert r["wall_s_per_simulated_s"]["reference"] == pytest.approx(0.030, rel=0.3)
+    assert r["reference_over_mujoco_per_simulated_second"] == pytest.approx(1.5, rel=0.3)
+
+
 def test_a_case_whose_cost_does_not_grow_with_its_duration_is_refused():
     """A 'run' whose 2T call is quicker than its T call (as when a set-up cost or a busy machine swamps the
     stepping) gives no per-step figure: refused, not reported as a negative cost."""

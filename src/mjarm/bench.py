@@ -33,7 +33,10 @@ class BenchCase:
 
     ``model()`` compiles the model ``run`` steps (same timestep and options), for the raw ``mj_step``
     figure; ``run(T)`` and ``reference(T)`` simulate ``T`` seconds and return anything.  ``reference`` is
-    ``None`` where the system's reference is not a time integration (say so in ``reference_what``).
+    ``None`` where the system has no timed reference (say so in ``reference_what``).
+    ``reference_closed_form``: the reference evaluates a closed-form solution at the run's instants
+    instead of integrating, so its cost barely grows with ``T``; it is timed as one whole call of ``T``
+    (set-up included, best of the repeats) rather than by the 2T − T difference, which is noise there.
     """
 
     system: str
@@ -44,6 +47,7 @@ class BenchCase:
     duration_s: float
     reference_what: str
     reference: Callable[[float], object] | None = None
+    reference_closed_form: bool = False
 
 
 def _timed(fn, *args) -> float:
@@ -94,8 +98,15 @@ def measure_case(case: BenchCase, *, repeats: int = 3) -> dict:
            "raw_mj_step_us": raw_s * 1e6, "run_step_us": run_s * 1e6, "run_over_raw": run_s / raw_s,
            "wall_s_per_simulated_s": {"mujoco_run": run_s * n / T, "reference": None},
            "reference_over_mujoco_per_simulated_second": None}
+    out["reference_timing"] = None
     if case.reference is not None:
-        ref_per_sim = _difference(case.reference, T, repeats, f"{case.system} / {case.name}, reference") / T
+        if case.reference_closed_form:
+            case.reference(T)                           # first-call costs, as in _difference
+            ref_per_sim = min(_timed(case.reference, T) for _ in range(repeats)) / T
+            out["reference_timing"] = "whole call (closed form)"
+        else:
+            ref_per_sim = _difference(case.reference, T, repeats, f"{case.system} / {case.name}, reference") / T
+            out["reference_timing"] = "2T - T difference"
         out["wall_s_per_simulated_s"]["reference"] = ref_per_sim
         out["reference_over_mujoco_per_simulated_second"] = ref_per_sim / (run_s * n / T)
     return out
@@ -192,8 +203,10 @@ def cases_table(rows: list[dict]) -> str:
         w = r["wall_s_per_simulated_s"]
         lines.append(f"{r['system'] + ' / ' + r['case']:40s} {r['timestep_s'] * 1e6:6.0f}µs "
                      f"{r['raw_mj_step_us']:9.2f} µs {r['run_step_us']:7.2f} µs {r['run_over_raw']:7.2f}× "
-                     f"{w['mujoco_run']:10.3f} {_fmt(w['reference'], '8.3f')} "
-                     f"{_fmt(r['reference_over_mujoco_per_simulated_second'], '10.2f')}")
+                     f"{w['mujoco_run']:10.3f} {_fmt(w['reference'], '8.4f')} "
+                     f"{_fmt(r['reference_over_mujoco_per_simulated_second'], '10.3f')}"
+                     + ("  (closed form: whole call)" if r.get("reference_timing") == "whole call (closed form)"
+                        else ""))
     lines.append("(run = the system's whole controlled run per physics step; s/s = wall seconds per simulated "
                  "second; ref = the independent reference it is cross-validated against)")
     for r in rows:

@@ -109,7 +109,7 @@ def select(experiments, *, quick: bool = False, only: str | None = None) -> list
         experiments: iterable of :class:`mjarm.registry.Experiment`.
         quick: keep only those registered with ``quick=True``.
         only: comma-separated :func:`fnmatch.fnmatch` patterns on experiment ids
-            (``"rectangular_arm.*,*.crossval"``); None keeps all.
+            (``"rectangular.*,*.crossval"``); None keeps all.
     """
     exps = sorted(experiments, key=lambda e: e.id)
     if quick:
@@ -1236,9 +1236,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``mjarm reproduce``."""
     parser.add_argument("--out", default="report", metavar="DIR", help="report directory (default: report/)")
     parser.add_argument("--quick", action="store_true",
-                        help="only the representative subset (one experiment per system, every cross-validation)")
+                        help="only the experiments registered quick=True: a representative subset, one to three per "
+                             "system (mjarm reproduce --quick lists none of the long studies)")
     parser.add_argument("--only", default=None, metavar="PATTERN",
-                        help="comma-separated fnmatch patterns on experiment ids, e.g. 'rectangular_arm.*'")
+                        help="comma-separated fnmatch patterns on experiment ids, e.g. 'rectangular.*'")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
                         help="parallel worker processes (default: number of cores); results do not depend on it")
     parser.add_argument("--no-video", dest="video", action="store_false", help="skip the video renders")

@@ -1345,7 +1345,8 @@ def bench_cases():
         run=lambda T: run_loop(ps, controller="2", reference=StepReference(1.0), duration=T, friction=False),
         reference_what="linear closed loop C2·P evaluated in closed (modal) form at every MuJoCo step "
                        "(reference.agv.closed_loop_step, as linear_prediction)",
-        reference=lambda T: ref.closed_loop_step(loop, t_end=T, n=int(round(T / h)) + 1))]
+        reference=lambda T: ref.closed_loop_step(loop, t_end=T, n=int(round(T / h)) + 1),
+        reference_closed_form=True)]
 
 
 register_system(System(name=SYSTEM, title="Differential-drive AGV 'Agilino': geared motors, friction, velocity loop",
