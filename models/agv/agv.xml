@@ -1,6 +1,7 @@
 <!-- Agilino differential-drive AGV (seed 004, ch. 7).  All numbers SI; their derivation is in README.md.
-     The values here are the nominal ones; mjarm.systems.agv rewrites masses, inertias and motor
-     constants from its ParamSet through MjSpec, so this file is the structure plus defaults. -->
+     The values here are the nominal ones (the published parameter set, friction on, no trolley):
+     mjarm.systems.agv.build_spec() rewrites masses, inertias, motor constants and friction from its
+     ParamSet through MjSpec, and with the defaults yields this file's model (test_agv_model.py). -->
 <mujoco model="agv">
   <compiler angle="radian" autolimits="true"/>
   <!-- 0.1 ms step: MuJoCo integrates the dcmotor + inertia to first order in h; measured error of a
@@ -42,7 +43,7 @@
       <geom name="skid_front" class="skid" pos="0.3 0 -0.07"/>
       <geom name="skid_rear" class="skid" pos="-0.3 0 -0.07"/>
       <body name="wheel_left" pos="0 0.25 0">
-        <joint name="wheel_left" class="wheel"/>
+        <joint name="wheel_left" class="wheel" frictionloss="5.175"/>
         <!-- the wheel's own spin inertia is neglected by the thesis (eq 7.4); kept tiny and positive -->
         <inertial pos="0 0 0" mass="0.2" diaginertia="1e-4 1e-4 1e-4"/>
         <geom name="wheel_left_collision" class="wheel_collision"/>
@@ -50,7 +51,7 @@
         <geom name="wheel_left_spoke" class="visual" type="box" size="0.08 0.027 0.01" rgba="0.8 0.8 0.8 1"/>
       </body>
       <body name="wheel_right" pos="0 -0.25 0">
-        <joint name="wheel_right" class="wheel"/>
+        <joint name="wheel_right" class="wheel" frictionloss="5.175"/>
         <inertial pos="0 0 0" mass="0.2" diaginertia="1e-4 1e-4 1e-4"/>
         <geom name="wheel_right_collision" class="wheel_collision"/>
         <geom name="wheel_right_visual" class="visual" type="cylinder" size="0.1 0.025" zaxis="0 1 0" rgba="0.1 0.1 0.1 1"/>
@@ -63,11 +64,11 @@
     <!-- brushless motor as its DC equivalent (Fig 7.1): Km = Kw = 0.095 N m/A = V s/rad; Ra, La from
          eq 7.19; armature = J_M + J_GB (motor side, reflected by gear^2); damping = viscous part of eq 6.9
          at the motor shaft (reflected by gear^2).  The Coulomb part of eq 6.9 is the joint frictionloss
-         n * 0.207 N m, set by the builder (zero here = frictionless model). -->
-    <dcmotor name="motor_left" joint="wheel_left" gear="25" motorconst="0.095 0.095" resistance="0.044735"
-             inductance="1.22127e-4 0" armature="3.277e-4" damping="0"/>
-    <dcmotor name="motor_right" joint="wheel_right" gear="25" motorconst="0.095 0.095" resistance="0.044735"
-             inductance="1.22127e-4 0" armature="3.277e-4" damping="0"/>
+         n * 0.207 = 5.175 N m on the wheel joints (build_spec(friction=False) zeroes both). -->
+    <dcmotor name="motor_left" joint="wheel_left" gear="25" motorconst="0.095 0.095" resistance="0.0446948124"
+             inductance="1.22016838e-4 0" armature="3.277e-4" damping="0.0029"/>
+    <dcmotor name="motor_right" joint="wheel_right" gear="25" motorconst="0.095 0.095" resistance="0.0446948124"
+             inductance="1.22016838e-4 0" armature="3.277e-4" damping="0.0032"/>
   </actuator>
 
   <sensor>
