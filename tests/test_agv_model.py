@@ -311,17 +311,3 @@ def test_speed_loop_step_allocates_no_containers():
         tracemalloc.stop()
     assert min(w[0] for w in windows) < 64 and min(w[1] for w in windows) < 1000, windows
 
-
-def test_the_xml_file_is_the_default_build():
-    """models/agv/scene.xml compiled as it is (what a user opens in the viewer) and build_spec() with the
-    published parameters give the same model: masses, inertias, wheel positions, friction, and the
-    dcmotors' constants (rtol 1e-8: the file prints 9-10 significant digits)."""
-    from mjarm.models import model_path
-    raw = mujoco.MjModel.from_xml_path(str(model_path("agv")))
-    built = agv.build_spec().compile()
-    for field in ("body_mass", "body_inertia", "body_pos", "dof_frictionloss", "dof_damping", "dof_armature",
-                  "actuator_gear", "actuator_gainprm", "actuator_biasprm", "actuator_dynprm", "opt.timestep"):
-        obj_a, obj_b = (raw.opt, built.opt) if field.startswith("opt.") else (raw, built)
-        name = field.split(".")[-1]
-        np.testing.assert_allclose(np.asarray(getattr(obj_a, name)), np.asarray(getattr(obj_b, name)),
-                                   rtol=1e-8, atol=1e-12, err_msg=field)

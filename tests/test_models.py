@@ -70,3 +70,37 @@ def test_random_controls_no_warnings_deterministic(name):
     d1, d2 = roll(), roll()
     assert all(w.number == 0 for w in d1.warning), f"{name}: MuJoCo warnings {[ (i, w.number) for i, w in enumerate(d1.warning) if w.number]}"
     assert np.array_equal(d1.qpos, d2.qpos) and np.array_equal(d1.qvel, d2.qvel)
+
+
+# the builder that edits each model folder's file through MjSpec (one per system module)
+DEFAULT_BUILDERS = {"agv": ("agv", "build_spec"), "flexible_link": ("flexible", "build_spec"),
+                    "pickplace_arm": ("pickplace", "build_spec"), "pogo": ("pogo", "build_spec"),
+                    "rectangular_arm": ("rectangular", "build_spec"), "revolute_arm": ("revolute", "build_spec")}
+# flexible_link.xml is written by MjSpec.to_xml (write_model_files), which prints 6 significant digits
+FILE_RTOL = {"flexible_link": 1e-5}
+
+
+def test_every_model_folder_has_a_default_builder():
+    assert sorted(DEFAULT_BUILDERS) == FOLDERS
+
+
+@pytest.mark.parametrize("name", FOLDERS)
+def test_the_file_compiled_as_it_is_equals_the_default_build(name):
+    """The scene a user opens in the viewer is the model mjarm runs with its default parameters: the file
+    compiled as it is and the system's builder (MjSpec edits from the ParamSet, defaults) agree in the
+    masses, inertias, positions, joint stiffness / damping / friction / armature, the actuators' gear,
+    gains, dynamics and control range, and the timestep, integrator and gravity (rtol 1e-6: the files
+    print 7-10 significant digits; 1e-5 for the MjSpec-written flexible_link.xml)."""
+    import importlib
+    mod_name, fn = DEFAULT_BUILDERS[name]
+    built = getattr(importlib.import_module(f"mjarm.systems.{mod_name}"), fn)().compile()
+    raw = mujoco.MjModel.from_xml_path(str(model_path(name)))
+    rtol = FILE_RTOL.get(name, 1e-6)
+    for field in ("body_mass", "body_inertia", "body_pos", "body_ipos", "jnt_stiffness", "dof_frictionloss",
+                  "dof_damping", "dof_armature", "actuator_gear", "actuator_gainprm", "actuator_biasprm",
+                  "actuator_dynprm", "actuator_ctrlrange"):
+        np.testing.assert_allclose(getattr(raw, field), getattr(built, field), rtol=rtol, atol=1e-12,
+                                   err_msg=f"{name}: {field}")
+    np.testing.assert_allclose(raw.opt.timestep, built.opt.timestep, rtol=1e-12)
+    np.testing.assert_allclose(raw.opt.gravity, built.opt.gravity, rtol=1e-12)
+    assert raw.opt.integrator == built.opt.integrator

@@ -66,7 +66,7 @@
         <body name="y_link" pos="0 0.02 0.045">
           <joint name="y" class="axis" axis="0 1 0"/>
           <!-- m2 (y link with gripper): 0.041 oz·s²/in = 0.4488 kg -->
-          <inertial pos="0 0 0" mass="0.448762" diaginertia="1e-5 1e-5 1e-5"/>
+          <inertial pos="0 0 0" mass="0.4487625153" diaginertia="1e-5 1e-5 1e-5"/>
           <geom name="y_arm" class="visual" type="box" pos="0 0.06 0" size="0.008 0.08 0.008" material="y_link"/>
           <geom name="y_pinion" class="visual" type="cylinder" pos="0 0 -0.015" euler="0 0 0" size="0.0127 0.003" material="pinion"/>
           <geom name="gripper_left" class="visual" type="box" pos="0.012 0.15 -0.01" size="0.003 0.01 0.02" material="y_link"/>
@@ -86,13 +86,18 @@
     <!-- Table 1 motor: Kt = 14.4 oz·in/A = 0.101686 N·m/A, Kv = 0.1012 V·s/rad, R = 0.91 ohm,
          L = 100 uH, Jm = 0.033 oz·in·s² = 2.3303e-4 kg·m², Bm = 0.04297 oz·in·s/rad = 3.0343e-4 N·m·s.
          gear = 1/r = 1/(0.5 in) = 78.740 rad/m.  armature here is the as-run unloaded value
-         (Jm + the listing's extra TM·(RO − RO²), see README). -->
+         (Jm + the listing's extra TM·(RO − RO²), see README).
+         ctrlrange = ±Vsat·sqrt(Kt/Kv) = ±150.36: the amplifier's ±150 V in the dcmotor's
+         voltage units (mjarm.actuators.dcmotor_voltage_scale). -->
     <dcmotor name="x_motor" joint="x" gear="78.74015748" motorconst="0.10168634 0.1012" resistance="0.91"
-             inductance="1e-4 0" armature="0.0011792" damping="3.0343e-4"/>
+             inductance="1e-4 0" armature="0.0011792" damping="3.0343e-4"
+             ctrlrange="-150.360002 150.360002"/>
     <dcmotor name="y_motor" joint="y" gear="78.74015748" motorconst="0.10168634 0.1012" resistance="0.91"
-             inductance="1e-4 0" armature="0.0003054" damping="3.0343e-4"/>
+             inductance="1e-4 0" armature="0.0003054" damping="3.0343e-4"
+             ctrlrange="-150.360002 150.360002"/>
     <dcmotor name="z_motor" joint="z" gear="78.74015748" motorconst="0.10168634 0.1012" resistance="0.91"
-             inductance="1e-4 0" armature="0.0007061" damping="3.0343e-4"/>
+             inductance="1e-4 0" armature="0.0007061" damping="3.0343e-4"
+             ctrlrange="-150.360002 150.360002"/>
   </actuator>
 
   <sensor>

@@ -64,7 +64,7 @@
         <body name="link3" pos="0.254 0 0">
           <joint name="elbow" class="revolute" axis="0 -1 0"/>
           <!-- m3 = 0.041 oz s^2/in = 0.448762 kg at the end of link 3 (d3 = 10 in = 0.254 m) -->
-          <inertial pos="0.254 0 0" mass="0.448762" diaginertia="1e-10 1e-10 1e-10"/>
+          <inertial pos="0.254 0 0" mass="0.4487625153" diaginertia="1e-10 1e-10 1e-10"/>
           <geom name="elbow_motor" class="visual" type="cylinder" pos="0 0.03 0" euler="1.5707963 0 0" size="0.015 0.012" material="motor"/>
           <geom name="link3_rod" class="visual" type="capsule" fromto="0 0 0 0.254 0 0" size="0.006" material="link3"/>
           <geom name="m3_ball" class="visual" type="sphere" pos="0.254 0 0" size="0.012" material="mass"/>
@@ -84,13 +84,18 @@
   <actuator>
     <!-- Table 1 motor (ch. IV.B, ch. VIII.B), direct drive (gear 1):
          Kt = 14.4 oz in/A = 0.10168634 N m/A, Kv = 0.1012 V s/rad, R = 0.91 ohm, L = 100 uH,
-         Jm = 0.033 oz in s^2 = 2.3303121e-4 kg m^2, Bm = 0.04297 oz in s/rad = 3.0343488e-4 N m s/rad -->
+         Jm = 0.033 oz in s^2 = 2.3303121e-4 kg m^2, Bm = 0.04297 oz in s/rad = 3.0343488e-4 N m s/rad
+         ctrlrange = ±Vsat·sqrt(Kt/Kv) = ±150.36: the amplifier's ±150 V in the dcmotor's
+         voltage units (mjarm.actuators.dcmotor_voltage_scale). -->
     <dcmotor name="waist_motor" joint="waist" gear="1" motorconst="0.10168634 0.1012" resistance="0.91"
-             inductance="1e-4 0" armature="2.3303121e-4" damping="3.0343488e-4"/>
+             inductance="1e-4 0" armature="2.3303121e-4" damping="3.0343488e-4"
+             ctrlrange="-150.360002 150.360002"/>
     <dcmotor name="shoulder_motor" joint="shoulder" gear="1" motorconst="0.10168634 0.1012" resistance="0.91"
-             inductance="1e-4 0" armature="2.3303121e-4" damping="3.0343488e-4"/>
+             inductance="1e-4 0" armature="2.3303121e-4" damping="3.0343488e-4"
+             ctrlrange="-150.360002 150.360002"/>
     <dcmotor name="elbow_motor" joint="elbow" gear="1" motorconst="0.10168634 0.1012" resistance="0.91"
-             inductance="1e-4 0" armature="2.3303121e-4" damping="3.0343488e-4"/>
+             inductance="1e-4 0" armature="2.3303121e-4" damping="3.0343488e-4"
+             ctrlrange="-150.360002 150.360002"/>
   </actuator>
 
   <sensor>
