@@ -175,6 +175,13 @@ def test_reproduce_through_the_cli_runs_one_experiment(tmp_path, capsys):
     (["sweep", "rectangular", "--grid", "g=300:400:2", "--metric", "move_time_s"], "--grid"),             # as a factor
     (["sweep", "revolute", "--grid", "Kt=12:15:2", "--set", "DELT=1e-5"], "DELT"),        # the DSL replay's step
     (["sweep", "revolute", "--monte-carlo", "4", "--spread", "load_gravity=0:1"], "--spread"),
+    (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--option", "duration=1e6"], "--option duration"),
+    (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--option", "cl_settle_stop=0.5"], "--option cl_settle_stop"),
+    (["sweep", "rectangular", "--grid", "Kt=12:15:2", "--option", "cl_lo=1.5", "--option", "cl_hi=1"],
+     "--option cl_lo"),                                                                    # an empty bracket
+    (["sweep", "revolute", "--grid", "Kt=12:15:2", "--metric", "critical_load", "--option", "cl_probes=1.5"],
+     "--option cl_probes"),
+    (["sweep", "pogo", "--grid", "kappa=4:5:2", "--option", "fine=0"], "--option fine"),  # a bisection to width 0
 ])
 def test_sweep_refuses_contradictory_or_unread_settings(argv, option, tmp_path, capsys):
     assert main(argv + ["--no-progress", "--no-plots", "--out", str(tmp_path / "sw")]) == 2

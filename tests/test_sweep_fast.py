@@ -13,7 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjarm.batch import RectangularBatch, grid_search, ksection_search, predicted_threshold_search, search_grid
+from mjarm.batch import (RectangularBatch, grid_search, ksection_search, lower_end_message, predicted_threshold_search,
+                         search_grid)
+from mjarm.errors import ParameterError
 from mjarm.moves import threshold_search
 from mjarm.systems import rectangular as R
 
@@ -45,11 +47,22 @@ def test_grid_search_equals_threshold_search_for_monotone_predicates(lo, hi, tol
 
     got = grid_search(probe, thetas.size, g, preds)
     full = ksection_search(probe, thetas.size, lo=lo, hi=hi, tol=tol, probes=probes)
+    below = 0
     for i, th in enumerate(thetas):
+        if lo > 0 and th < lo:          # fails already at the lower end: a failure with its reason, not a value
+            below += 1
+            with pytest.raises(ParameterError, match="lower end"):
+                threshold_search(lambda x: x > th, lambda x: x, lo=lo, hi=hi, tol=tol, probes=probes)
+            for res in (got, full):
+                assert res["failed"][i] == lower_end_message(lo) and not res["fails_at_hi"][i]
+                assert np.isnan(res["lo"][i]) and np.isnan(res["hi"][i])
+            continue
+        assert i not in got["failed"] and i not in full["failed"]
         ref = threshold_search(lambda x: x > th, lambda x: x, lo=lo, hi=hi, tol=tol, probes=probes)
         assert got["fails_at_hi"][i] == ref["failed_at_hi"] == full["fails_at_hi"][i]
         assert (got["lo"][i], got["hi"][i]) == (ref["lo"], ref["hi"]) == (full["lo"][i], full["hi"][i]), (i, th)
-    ok = np.isfinite(preds) & (np.abs(preds - thetas) < np.diff(g).min())
+    assert below > 0 or lo == 0
+    ok = np.isfinite(preds) & (np.abs(preds - thetas) < np.diff(g).min()) & (thetas >= lo)
     assert ok.sum() > 20
     assert got["evaluations"][ok].max() <= 3          # prediction within a cell: 2 runs (3 across a cell edge)
 

@@ -554,12 +554,16 @@ class RectangularBatch:
             ok[list(failed)] = False
             todo = ok & over_hi & (hi_a - lo_a > tol)
         lo_a[ok & ~over_hi] = hi_a[ok & ~over_hi]      # no overshoot up to hi: threshold_search's (hi, hi)
-        value = np.full(n, np.nan)
-        for i in range(n):
-            if ok[i] and over_hi[i]:
-                value[i] = round(0.5 * (lo_a[i] + hi_a[i]), 4)
-        return {"critical_load": value, "bracket": np.stack([lo_a, hi_a], axis=1), "evaluations": nev,
-                "failed": failed}
+        for i in failed:
+            lo_a[i] = hi_a[i] = np.nan
+
+        def probe(ids, x):
+            self.set_loads(x, ids)
+            mv = self.run_moves(duration=duration, ids=ids, stop_overshoot=crit)
+            return mv.overshoot[ids].max(axis=1) > crit, mv.failed
+        res = check_lower_end(probe, {"lo": lo_a, "hi": hi_a, "fails_at_hi": ok & over_hi, "evaluations": nev,
+                                      "failed": failed}, float(lo))
+        return _search_result(res, n)
 
 
 def _search_result(res: dict, n: int) -> dict:
@@ -570,6 +574,37 @@ def _search_result(res: dict, n: int) -> dict:
             value[i] = round(0.5 * (res["lo"][i] + res["hi"][i]), 4)
     return {"critical_load": value, "bracket": np.stack([res["lo"], res["hi"]], axis=1),
             "evaluations": res["evaluations"], "failed": res["failed"]}
+
+
+def lower_end_message(lo: float) -> str:
+    """The failure of a simulation whose predicate already holds at the search's lower end."""
+    return (f"fails already at the search's lower end {lo:g}: its threshold is below the bracket "
+            f"(lower the lower end; a search assumes it does not fail)")
+
+
+def check_lower_end(probe, res: dict, lo: float) -> dict:
+    """A search assumes its lower end ``lo`` does not fail (true for lo = 0, the unloaded arm, which is
+    never probed).  For lo > 0, every simulation whose bracket still ends at ``lo`` (no probe above
+    it passed) has ``lo`` probed; one that fails there becomes a failure with
+    :func:`lower_end_message` instead of a value just above ``lo``.  ``res`` is a search result
+    (:func:`ksection_search`), updated in place; lo = 0 leaves it untouched."""
+    if not lo > 0:
+        return res
+    sus = np.array([i for i in np.flatnonzero(res["fails_at_hi"] & (res["lo"] == lo)) if i not in res["failed"]],
+                   np.int64)
+    if sus.size == 0:
+        return res
+    o, f = probe(sus, np.full(sus.size, float(lo)))
+    res["evaluations"][sus] += 1
+    for i in f:
+        res["failed"].setdefault(i, f[i])
+    for i, bad in zip(sus, o):
+        if bad:
+            res["failed"].setdefault(int(i), lower_end_message(lo))
+    for i in res["failed"]:
+        res["lo"][i] = res["hi"][i] = np.nan
+        res["fails_at_hi"][i] = False
+    return res
 
 
 # ----------------------------------------------------------------------------------------------
@@ -650,7 +685,8 @@ def ksection_search(probe, n: int, *, lo: float, hi: float, tol: float, probes: 
     lo_a[none] = hi_a[none]              # no failure up to hi: threshold_search's (hi, hi)
     for i in failed:
         lo_a[i] = hi_a[i] = np.nan
-    return {"lo": lo_a, "hi": hi_a, "fails_at_hi": fails_hi & ok, "evaluations": nev, "failed": failed}
+    return check_lower_end(probe, {"lo": lo_a, "hi": hi_a, "fails_at_hi": fails_hi & ok, "evaluations": nev,
+                                   "failed": failed}, float(lo))
 
 
 def grid_search(probe, n: int, grid: np.ndarray, predicted, *, ids=None) -> dict:
@@ -731,7 +767,8 @@ def grid_search(probe, n: int, grid: np.ndarray, predicted, *, ids=None) -> dict
     for i in failed:
         lo_a[i] = hi_a[i] = np.nan
         fails_hi[i] = False
-    return {"lo": lo_a, "hi": hi_a, "fails_at_hi": fails_hi, "evaluations": nev, "failed": failed}
+    return check_lower_end(probe, {"lo": lo_a, "hi": hi_a, "fails_at_hi": fails_hi, "evaluations": nev,
+                                   "failed": failed}, float(g[0]))
 
 
 def _gallop(k: int) -> int:

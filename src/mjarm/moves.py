@@ -78,8 +78,11 @@ def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: flo
     ``probes`` values are tried per round (in ``pool``, a ``concurrent.futures`` executor, when
     given; ``fails`` must then be a picklable module-level function).  Returns ``{"lo", "hi",
     "evaluations", "failed_at_hi"}``; when ``hi`` itself does not fail the search stops there.
+    The search assumes ``lo`` does not fail (lo = 0, the unloaded arm, is never probed); for lo > 0 a
+    bracket that still ends at ``lo`` has ``lo`` probed, and if it fails there ParameterError says the
+    threshold is below the bracket (instead of a value just above ``lo``).
     """
-    nev = 1
+    nev, lo0 = 1, float(lo)
     if not fails(make_args(hi)):
         return {"lo": hi, "hi": hi, "evaluations": nev, "failed_at_hi": False}
     while hi - lo > tol:
@@ -92,6 +95,11 @@ def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: flo
                 hi = float(x)
                 break
             lo = float(x)
+    if lo0 > 0 and lo == lo0:
+        nev += 1
+        if fails(make_args(lo0)):
+            raise ParameterError("lo", lo0, "a lower end of the search that does not fail (it does: the threshold "
+                                 "is below it)")
     return {"lo": lo, "hi": hi, "evaluations": nev, "failed_at_hi": True}
 
 

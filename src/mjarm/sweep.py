@@ -201,6 +201,10 @@ class RectangularAdapter:
     # stops once the arm has settled (RectangularBatch.settled_speeds); 0, 0: the plain bisection
     OPTIONS = {"duration": 0.08, "cl_duration": 0.12, "cl_lo": 0.0, "cl_hi": 2.0, "cl_tol": 0.005,
                "cl_predicted": 1.0, "cl_settle_stop": 1.0}
+    # (lo, hi, kind): "closed" [lo, hi], "open" (lo, hi], "flag" 0 or 1 (rectangular.run's own limits)
+    OPTION_RANGES = {"duration": (1e-4, 10.0, "closed"), "cl_duration": (1e-4, 10.0, "closed"),
+                     "cl_lo": (0.0, 100.0, "closed"), "cl_hi": (0.0, 100.0, "open"), "cl_tol": (0.0, 1.0, "open"),
+                     "cl_predicted": (0, 1, "flag"), "cl_settle_stop": (0, 1, "flag")}
     FACTOR_UNITS = {"load": "oz·s²/in"}
     DEFAULT_PARAMS = "as-run"
 
@@ -339,6 +343,10 @@ class RevoluteAdapter:
     # cl_duration 0: revolute.critical_load's own (1 s with gravity, 0.6 s without); cl_predicted as rectangular
     OPTIONS = {"duration": 1.0, "cl_duration": 0.0, "cl_lo": 0.0, "cl_hi": 0.4, "cl_tol": 0.002, "cl_probes": 2.0,
                "cl_predicted": 1.0}
+    # (lo, hi, kind) as RectangularAdapter's; "count" a whole number; cl_duration 0 = critical_load's own
+    OPTION_RANGES = {"duration": (1e-3, 20.0, "closed"), "cl_duration": (0.0, 20.0, "closed"),
+                     "cl_lo": (0.0, 10.0, "closed"), "cl_hi": (0.0, 10.0, "open"), "cl_tol": (0.0, 1.0, "open"),
+                     "cl_probes": (1, 64, "count"), "cl_predicted": (0, 1, "flag")}
     FACTOR_UNITS = {"load": "oz·s²/in", "delay3": "s"}
     DEFAULT_PARAMS = "published"
     _KEYS = {"move_time_s": "move_time_s", "joint2_min_position_rad": "joint2_min_position",
@@ -764,12 +772,22 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
                 except ParameterError as exc:
                     raise ParameterError(f"{option} {name}", end, exc.allowed) from None
     options = dict(options or {})
+    ranges = getattr(ad, "OPTION_RANGES", {})
     for k, v in options.items():
         if k not in ad.OPTIONS:
             raise ParameterError("--option", k, "one of " + ", ".join(ad.OPTIONS))
-        check_finite_number(f"--option {k}", v, lo=0.0)
+        lo, hi, kind = ranges.get(k, (0.0, None, "closed"))
+        if kind in ("flag", "count"):
+            check_finite_number(f"--option {k}", v, lo=lo, hi=hi)
+            if float(v) != int(v):
+                raise ParameterError(f"--option {k}", v, "0 or 1" if kind == "flag" else f"a whole number in [{lo}, {hi}]")
+        else:
+            check_finite_number(f"--option {k}", v, lo=lo, hi=hi, lo_open=kind == "open")
         if k == "cl_tol" and not v > 0:
             raise ParameterError(f"--option {k}", v, "a positive bisection tolerance")
+    merged = {**ad.OPTIONS, **options}
+    if "cl_lo" in merged and "cl_hi" in merged and not merged["cl_lo"] < merged["cl_hi"]:
+        raise ParameterError("--option cl_lo", merged["cl_lo"], f"below cl_hi = {merged['cl_hi']:g} (the bracket)")
     overlap = sorted(set(sets) & set(names))
     if overlap:
         raise ParameterError(f"--set {overlap[0]}", sets[overlap[0]], "unset: it is a factor of the design "

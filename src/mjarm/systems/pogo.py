@@ -1232,6 +1232,9 @@ class SweepAdapter:
     DEFAULT_METRICS = ("max_angle_deg", "fine_angle_deg", "inertia_ratio")
     UNITS = {"max_angle_deg": "deg", "fine_angle_deg": "deg", "inertia_ratio": "-"}
     OPTIONS = {"volts": float("nan"), "duration": FEAS_DURATION, "accuracy": 0.5, "fine": 0.05}
+    # (lo, hi, "open" = (lo, hi]) as `mjarm run pogo` takes them; the bisections need positive widths
+    OPTION_RANGES = {"volts": (0.0, 48.0, "open"), "duration": (0.0, 120.0, "open"),
+                     "accuracy": (0.0, 10.0, "open"), "fine": (0.0, 10.0, "open")}
 
     def base(self, params: str, sets: dict) -> ParamSet:
         p = param_set(params)
