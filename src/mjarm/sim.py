@@ -32,7 +32,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from .errors import NonFiniteStateError
+from .errors import NonFiniteStateError, ParameterError, check_finite_number
 
 _WARN = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
          mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
@@ -180,6 +180,9 @@ def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller 
         :class:`Trace`.
     """
     h = model.opt.timestep
+    duration = check_finite_number("duration", duration, lo=h, hi=1e5)      # at least one step
+    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
+        raise ParameterError("record_every", record_every, "a whole number of steps >= 1")
     nsteps = int(round(duration / h))
     nrec = nsteps // record_every + 1
     first = {k: np.asarray(s.fn(model, data), float) for k, s in signals.items()}

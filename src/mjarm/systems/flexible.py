@@ -552,13 +552,38 @@ def hub_angle_for_tip(model: mujoco.MjModel, tip_angle: float) -> float:
     return b
 
 
-def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 1.0, kv: float = 8.0,
-                 kp: float = 16.0, duration: float | None = None, saturate: bool = True,
-                 record_every: int = 25, timestep: float = TIMESTEP, move_time: float = 2.0,
-                 shaping: bool = True, input: str = "step", t1: ParamSet = TABLE1,
+def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 1.0, kv: float | None = None,
+                 kp: float | None = None, duration: float | None = None, saturate: bool = True,
+                 record_every: int = 25, timestep: float = TIMESTEP, move_time: float | None = None,
+                 shaping: bool | None = None, input: str | None = None, t1: ParamSet = TABLE1,
                  p: ParamSet = PROGRAM) -> PhysicalRun:
     """Move the physical MuJoCo arm from rest (static sag at θ = 0, P_L holding it).  ``t1``, ``p``: the
-    Table 1 and program constants (beam, rotor, hydraulics, the thesis controller's model)."""
+    Table 1 and program constants (beam, rotor, hydraulics, the thesis controller's model).
+
+    ``controller="thesis"`` takes ``kv``, ``kp`` (default 8, 16) and ``input`` ("step" or "planned");
+    ``"shaped"`` takes ``move_time`` (default 2 s) and ``shaping`` (default True).  A keyword of the other
+    controller is refused rather than ignored.  A run that turns non-finite returns with ``diverged_at``
+    set and the rest of its record NaN (the CLI turns that into exit 3)."""
+    if controller not in ("thesis", "shaped"):
+        raise ParameterError("controller", controller, "'thesis' or 'shaped'")
+    other = ({"move_time": move_time, "shaping": shaping} if controller == "thesis"
+             else {"kv": kv, "kp": kp, "input": input})
+    for name, val in other.items():
+        if val is not None:
+            raise ParameterError(name, val, f"unset with controller={controller!r} (it does not read it)")
+    load_kg = check_finite_number("load_kg", load_kg, lo=0.0, hi=20.0)
+    target = check_finite_number("target", target, lo=-3.0, hi=3.0)
+    if duration is not None:
+        duration = check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=60.0)
+    if controller == "thesis":
+        kv = check_finite_number("kv", 8.0 if kv is None else kv, lo=0.0, lo_open=True, hi=1e3)
+        kp = check_finite_number("kp", 16.0 if kp is None else kp, lo=0.0, lo_open=True, hi=1e4)
+        input = "step" if input is None else input
+        if input not in ("step", "planned"):
+            raise ParameterError("input", input, "'step' or 'planned'")
+    else:
+        move_time = check_finite_number("move_time", 2.0 if move_time is None else move_time, lo=0.05, hi=30.0)
+        shaping = True if shaping is None else bool(shaping)
     model = physical_model(load_kg, timestep=timestep, beam=Beam.from_params(t1, p))
     d0 = static_equilibrium(model, 0.0)
     data = mujoco.MjData(model)
@@ -585,8 +610,6 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
         duration = ctl.duration + 2.0 if duration is None else duration
         meta.update(theta_star=th_star, omega1=w1, move_time=move_time, shaping=shaping,
                     move_end=ctl.duration)
-    else:
-        raise ParameterError("controller", controller, "'thesis' or 'shaped'")
     jac = np.zeros((3, model.nv))
     signals = {
         "tip": Signal(lambda m, d: np.array(tip_coordinates(m, d, jac)), "rad, rad/s, m, m/s, rad"),
@@ -1808,8 +1831,9 @@ def run(args: argparse.Namespace) -> dict:
     else:
         if zeta:
             raise ParameterError("--damping", zeta, "0 with --model physical (structural damping is built in)")
-        pr = run_physical(load, controller=controller, target=target, kv=kv, kp=kp, duration=duration,
-                          saturate=sat is not None, input=inp, t1=t1, p=prog)
+        thesis_kw = {"kv": kv, "kp": kp, "input": inp} if controller == "thesis" else {}
+        pr = run_physical(load, controller=controller, target=target, duration=duration,
+                          saturate=sat is not None, t1=t1, p=prog, **thesis_kw)
         if pr.diverged_at is not None:
             raise NonFiniteStateError(SYSTEM, pr.diverged_at, "the physical arm's qpos / qvel")
         metrics = {"max_current": float(np.max(np.abs(pr.current))),

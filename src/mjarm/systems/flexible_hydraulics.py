@@ -28,7 +28,7 @@ import math
 import mujoco
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import NonFiniteStateError, ParameterError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,6 +122,8 @@ class HydraulicServoDrive:
         """Set the valve current [mA] for the coming step; advance P_L to t + h; write the torque."""
         I = float(current_mA) if isinstance(current_mA, float) else float(np.asarray(current_mA).reshape(-1)[0])
         self.commanded = I
+        if not math.isfinite(I):      # the clamp below would turn a NaN command into +I_max
+            raise NonFiniteStateError("flexible", float(data.time), f"the valve current command ({I} mA)")
         if self.saturate:
             I = max(-self.p.I_max, min(self.p.I_max, I))
         self.current = I

@@ -560,6 +560,9 @@ def make_controller(name: str, law: str, model, *, p: ParamSet = PHYSICAL, gains
         raise ParameterError("--controller", name, "one of " + ", ".join(CONTROLLERS))
     if law not in LAWS:
         raise ParameterError("--law", law, "one of " + ", ".join(LAWS))
+    if law != "printed" and name not in ("pd", "ct"):
+        raise ParameterError("--law", law, f"'printed' with controller {name} (only pd and ct have a textbook "
+                             "form; the others would run the printed law under the textbook label)")
     traj = traj or ref.Trajectory()
     dyn = ArmDynamics(dynamics_params(p))       # nominal model (nominal 30 kg payload unless p says otherwise)
     if rotor_inertia is not None:
@@ -597,8 +600,13 @@ def run(controller: str = "mct", *, law: str = "printed", payload: float | None 
     ``gains``: the controller gains (default section 8's, :data:`GAINS`).
     """
     check_drive(drive)
+    if drive != "motor":            # the motor drive's settings would be dropped silently
+        for name, given in (("gear", gear is not None), ("motor", motor is not MOTOR), ("rotor_model", rotor_model)):
+            if given:
+                raise ParameterError(name, "given", "only with drive='motor' (the torque drive has no motor)")
     motor = motor_with_gears(gear, motor)
-    cycles = DEFAULT_CYCLES.get(controller, 6) if cycles is None else cycles
+    cycles = (DEFAULT_CYCLES.get(controller, 6) if cycles is None      # a fraction runs part of a cycle
+              else check_finite_number("cycles", cycles, lo=0.0, lo_open=True, hi=40.0))
     plant_p = p if payload is None else p.replace(payload=payload)
     model = build(plant_p, timestep=timestep, drive=drive, motor=motor, integrator=integrator)
     data = mujoco.MjData(model)

@@ -37,7 +37,7 @@ import mujoco
 import numpy as np
 
 from ..actuators import DCMotorDrive
-from ..errors import ParameterError, check_finite_number
+from ..errors import NonFiniteStateError, ParameterError, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..bench import BenchCase
 from ..params import P, ParamSet, apply_set_arguments, refuse_overrides
@@ -925,6 +925,15 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
     dynamics); the wheel/rod states are read from the rollout's full physics state.
     """
     from mujoco import rollout
+    a0_chk = np.asarray(a0_rad, float).ravel()
+    for name, arr in (("a0_rad", a0_chk), ("w0", np.asarray(w0, float)),
+                      ("impulse", np.asarray(0.0 if impulse is None else impulse, float))):
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(name, arr.tolist() if arr.size < 8 else f"array with {int((~np.isfinite(arr)).sum())} "
+                                 "non-finite entries", "finite numbers")
+    if not np.all(np.abs(a0_chk) <= math.pi):
+        raise ParameterError("a0_rad", float(np.max(np.abs(a0_chk))), "angles in [-pi, pi] rad")
+    check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=120.0)
     spec = build_spec(p, timestep=timestep)
     for s in list(spec.sensors):                 # keep only what the law reads (same dynamics)
         if s.name != "accel":
@@ -970,6 +979,13 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
             pool.rollout(models, datas, np.ascontiguousarray(state), ctrl, nstep=every, skip_checks=True,
                          state=st, sensordata=sd)
             state = st[:, -1, :].copy()
+            # MuJoCo resets a diverged simulation to t = 0 and the upright qpos0, which would read as a
+            # recovery: the state's clock (column 0) must have advanced by every step of the sample
+            lag = np.abs(state[:, 0] - (k + 1) * every * timestep)
+            if not np.all(lag < 0.5 * timestep) or not np.all(np.isfinite(state)):
+                bad = int(np.flatnonzero(~(lag < 0.5 * timestep))[0]) if not np.all(lag < 0.5 * timestep) else -1
+                raise NonFiniteStateError(SYSTEM, (k + 1) * law.s.Ts, f"balance_batch simulation {bad} "
+                                          "(MuJoCo reset its diverged state)")
             acc = sd[:, -1, sadr]
             a1 = st[:, :, col["a1"]]
             peak["abs_a1"] = np.maximum(peak["abs_a1"], np.abs(a1).max(axis=1))

@@ -1,0 +1,80 @@
+"""Bad input to the Python API (not only the CLI) gets a ParameterError naming the parameter, and a
+simulation that turns non-finite stops with NonFiniteStateError: the cases an audit of the public
+functions found silent (a wrong answer returned as if fine) or failing with a raw numpy error."""
+import math
+
+import numpy as np
+import pytest
+
+from mjarm.errors import NonFiniteStateError, ParameterError
+from mjarm.moves import threshold_search
+from mjarm.systems import flexible as fx
+from mjarm.systems import pickplace as pp
+from mjarm.systems import pogo
+from mjarm.systems import rectangular as R
+
+
+@pytest.mark.parametrize("duration, name", [(-1.0, "duration"), (float("nan"), "duration"), (0.0, "duration"),
+                                            (math.inf, "duration")])
+def test_simulate_refuses_a_duration_that_is_not_at_least_one_step(duration, name):
+    with pytest.raises(ParameterError, match=f"invalid parameter {name}="):
+        pogo.run_recovery(pogo.AS_RUN, a0_deg=2.0, duration=duration)
+
+
+@pytest.mark.parametrize("every", [0, -5, 2.5])
+def test_simulate_refuses_a_record_interval_that_is_not_a_positive_count(every):
+    with pytest.raises(ParameterError, match="record_every"):
+        R.run(R.AS_RUN, duration=0.001, record_every=every)
+
+
+def test_a_nan_valve_current_stops_the_run_instead_of_becoming_plus_15_mA():
+    """The valve clamp max(-15, min(15, nan)) is +15 mA: a NaN command used to run on at full current."""
+    with pytest.raises(ParameterError, match="kv"):               # a NaN gain is refused up front
+        fx.run_physical(0.0, controller="thesis", kv=float("nan"), duration=0.2)
+    model = fx.physical_model(0.0)
+    import mujoco
+    data = mujoco.MjData(model)
+    drive = fx.HydraulicServoDrive(model, params=fx.hydraulic_params(), saturate=True)
+    drive.reset(data, 0.0)
+    with pytest.raises(NonFiniteStateError, match="valve current"):
+        drive.apply(data, float("nan"))
+
+
+@pytest.mark.parametrize("controller, kw", [("shaped", {"kv": 100.0}), ("shaped", {"input": "planned"}),
+                                            ("thesis", {"move_time": 1.0}), ("thesis", {"shaping": False}),
+                                            ("thesis", {"input": "xyz"})])
+def test_run_physical_refuses_the_other_controllers_keywords(controller, kw):
+    """kv, kp, input are the thesis controller's; move_time, shaping the shaped servo's: given to the
+    other one they used to be ignored (kv=100 with the shaped servo gave a bit-identical run)."""
+    with pytest.raises(ParameterError, match=next(iter(kw))):
+        fx.run_physical(0.0, controller=controller, duration=0.05, **kw)
+
+
+def test_balance_batch_does_not_report_a_diverged_run_as_recovered():
+    """With skip_checks MuJoCo resets a diverged rollout to the upright qpos0, which used to read as a
+    recovery; a NaN start used to return recovered=True."""
+    with pytest.raises(ParameterError, match="a0_rad"):
+        pogo.balance_batch(pogo.AS_RUN, [float("nan")], 0.0)
+    with pytest.raises(NonFiniteStateError, match="simulation 1"):
+        pogo.balance_batch(pogo.AS_RUN, [0.1, 0.1], 0.0, impulse=[0.0, 1e9], duration=0.5)
+    ok = pogo.balance_batch(pogo.AS_RUN, np.radians([2.0]), 0.0, duration=1.0)
+    assert ok["recovered"].tolist() == [True]
+
+
+@pytest.mark.parametrize("kw, name", [({"controller": "mct", "law": "textbook"}, "--law"),
+                                      ({"controller": "adaptive", "law": "textbook"}, "--law"),
+                                      ({"controller": "ct", "gear": 50.0}, "gear"),
+                                      ({"controller": "ct", "rotor_model": True}, "rotor_model"),
+                                      ({"controller": "ct", "cycles": -1}, "cycles")])
+def test_pickplace_run_refuses_what_it_would_ignore_or_mislabel(kw, name):
+    """mct/adaptive with law='textbook' ran the printed law under the textbook label; the motor drive's
+    gear and rotor model were dropped with the torque drive."""
+    with pytest.raises(ParameterError, match=name):
+        pp.run(**kw)
+
+
+def test_threshold_search_refuses_a_lower_end_that_already_fails():
+    with pytest.raises(ParameterError, match="lower end"):
+        threshold_search(lambda x: x > 0.3, lambda x: x, lo=0.5, hi=2.0, tol=0.01)
+    res = threshold_search(lambda x: x > 0.7, lambda x: x, lo=0.5, hi=2.0, tol=0.01)
+    assert res["lo"] < 0.7 <= res["hi"] and res["hi"] - res["lo"] <= 0.01
