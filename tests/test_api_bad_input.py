@@ -78,3 +78,45 @@ def test_threshold_search_refuses_a_lower_end_that_already_fails():
         threshold_search(lambda x: x > 0.3, lambda x: x, lo=0.5, hi=2.0, tol=0.01)
     res = threshold_search(lambda x: x > 0.7, lambda x: x, lo=0.5, hi=2.0, tol=0.01)
     assert res["lo"] < 0.7 <= res["hi"] and res["hi"] - res["lo"] <= 0.01
+
+
+@pytest.mark.parametrize("kw, name", [({"engine": "xyz"}, "engine"), ({"probes": 0}, "probes"),
+                                      ({"tol": -1.0}, "tol"), ({"tol": float("nan")}, "tol"),
+                                      ({"lo": 3.0, "hi": 2.0}, "lo")])
+def test_critical_load_refuses_a_search_it_cannot_do(kw, name):
+    """probes=0 and tol<0 used to hang, engine='xyz' ran the reference, lo > hi returned 2.5."""
+    with pytest.raises(ParameterError, match=f"invalid parameter {name}="):
+        R.critical_load(R.AS_RUN, **kw)
+
+
+def test_revolute_gravity_hypotheses_need_gravity():
+    from mjarm.systems import revolute as V
+    with pytest.raises(ParameterError, match="gravity_torque"):
+        V.run(V.PUBLISHED, gravity_torque="start", duration=0.01)
+    with pytest.raises(ParameterError, match="duration"):
+        V.critical_load(V.PUBLISHED, duration=0.0)      # 0 used to mean "the default" silently
+
+
+def test_rectangular_pickup_and_disturbance_are_not_combined_silently():
+    with pytest.raises(ParameterError, match="disturbance"):
+        R.run(R.AS_RUN, duration=0.01, pickup={"load": 0.1}, disturbance={"t0": 0.005})
+
+
+@pytest.mark.parametrize("kw, name", [({"reference": None}, "reference"), ({"method": "abc"}, "method"),
+                                      ({"delay": 0.5}, "delay"), ({"controller": "centralized", "sampled": True},
+                                                                  "sampled")])
+def test_agv_run_loop_refuses_what_it_would_truncate_or_ignore(kw, name):
+    from mjarm.systems import agv
+    args = {"reference": agv.StepReference(1.0), "duration": 0.01, **kw}
+    with pytest.raises(ParameterError, match=name):
+        agv.run_loop(agv.PUBLISHED, **args)
+    with pytest.raises(ParameterError, match="which"):
+        agv.SpeedLoop(3, period=0.05)                   # used to build controller 2
+
+
+def test_sweep_api_refuses_a_factor_the_runs_never_read(tmp_path):
+    from mjarm import sweep
+    design = sweep.Design("grid", (sweep.Factor("DELT", 1e-5, 5e-5, 2),))
+    with pytest.raises(ParameterError, match="DELT is not read"):
+        sweep.run_sweep("rectangular", design, out_dir=tmp_path / "s", metrics=["move_time_s"], progress=False,
+                        plots=False)

@@ -82,6 +82,13 @@ def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: flo
     bracket that still ends at ``lo`` has ``lo`` probed, and if it fails there ParameterError says the
     threshold is below the bracket (instead of a value just above ``lo``).
     """
+    lo = check_finite_number("lo", lo)
+    hi = check_finite_number("hi", hi)
+    if not lo < hi:
+        raise ParameterError("lo", lo, f"below hi = {hi:g} (an empty bracket)")
+    check_finite_number("tol", tol, lo=0.0, lo_open=True)
+    if isinstance(probes, bool) or not isinstance(probes, (int, np.integer)) or probes < 1:
+        raise ParameterError("probes", probes, "a whole number of probes per round >= 1")
     nev, lo0 = 1, float(lo)
     if not fails(make_args(hi)):
         return {"lo": hi, "hi": hi, "evaluations": nev, "failed_at_hi": False}

@@ -759,6 +759,13 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
     ad.validate(names, metrics)
     # both ends of every factor inside its parameter's allowed range (a "cases" design: its values' extremes)
     option = {"grid": "--grid", "monte_carlo": "--spread"}.get(design.kind, "case")
+    unread = getattr(ad, "unread_parameters", None)
+    if unread is not None:              # as `mjarm run`: an override or a factor the runs never read is refused
+        plain = ad.base(params, {})
+        for name, why in unread(base, bool(gravity)).items():
+            refuse_override(base, plain, name, why)
+            if name in names:
+                raise ParameterError(option, name, f"a factor the runs read: {name} is not read here ({why})")
     if design.kind == "cases":
         vals = np.array(design.cases, float).reshape(len(design.cases), len(names))
         ends = [(n, (float(vals[:, i].min()), float(vals[:, i].max()))) for i, n in enumerate(names)] if len(vals) else []
@@ -1138,14 +1145,6 @@ def main(args) -> int:
         args.params = getattr(ad, "DEFAULT_PARAMS", "as-run")
     base = ad.base(args.params, sets)
     design = design_from_args(args, ad, base)
-    unread = getattr(ad, "unread_parameters", None)
-    if unread is not None:              # as `mjarm run`: an override or a factor the runs never read is refused
-        plain = ad.base(args.params, {})
-        for name, why in unread(base, bool(getattr(args, "gravity", False))).items():
-            refuse_override(base, plain, name, why)
-            if name in {f.name for f in design.factors}:
-                opt = "--grid" if design.kind == "grid" else "--spread"
-                raise ParameterError(opt, name, f"a factor the runs read: {name} is not read here ({why})")
     options = parse_assignments(args.option)
     metrics = args.metric or None
     for k, v in options.items():        # the CLI's own rule: an option the chosen metrics never read is refused

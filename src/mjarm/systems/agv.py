@@ -257,6 +257,8 @@ class SpeedLoop:
 
     def __init__(self, which: int, *, period: float, method: str = "tustin", delay: int = 0,
                  reference=None, Kcw: float = 23.75, reading: str = "corner"):
+        if which not in (1, 2, "1", "2"):
+            raise ParameterError("which", which, "1 or 2 (eq 7.29 or 7.30)")
         secs = ref.controller_sections(which, Kcw=Kcw, reading=reading)
         self.coef = np.array([ref.first_order_coeffs(ref.discretize(c, period, method)) for c in secs])
         self.period, self.delay = period, int(delay)
@@ -700,6 +702,20 @@ def run_loop(ps: ParamSet = PUBLISHED, *, controller: str = "2", sampled: bool =
     Signals: ``motor_speed`` (2,) [rad/s], ``reference`` (2,) [rad/s], ``current`` (2,) [A],
     ``voltage`` (2,) [V], ``body`` (x, y, heading, v, w), and with ``split`` the torque split (5, 2) [N m].
     """
+    if reference is None:
+        raise ParameterError("reference", None, "a motor-speed reference, e.g. StepReference(1.0) or "
+                             "MotorReference(profile, ...)")
+    if controller in ("1", "2", 1, 2):
+        if method not in ref.DISCRETIZATIONS:
+            raise ParameterError("method", method, "one of " + ", ".join(ref.DISCRETIZATIONS))
+        if delay not in (0, 1) or isinstance(delay, bool):
+            raise ParameterError("delay", delay, "0 or 1 samples")
+        if inertia is not None:
+            raise ParameterError("inertia", "given", "only with a centralized controller (the speed loops have "
+                                 "no model)")
+    elif sampled or method != "tustin" or delay != 0:
+        raise ParameterError("sampled/method/delay", (sampled, method, delay), "the defaults with a centralized "
+                             "controller (it runs every physics step, continuous)")
     model, data = build_model(ps, friction=friction, trolley=trolley, timestep=timestep)
     n = ps.si("n")
     if controller in ("1", "2", 1, 2):

@@ -240,6 +240,9 @@ def run(p: ParamSet = AS_RUN, *, load: float = 0.0, gravity: bool = False, durat
     targets = np.array([p.v("RX"), p.v("RY"), p.v("RZ")] if targets_in is None else targets_in, float)
     targets_rad = targets / r_in
     state = {"picked_at": None}
+    if pickup and disturbance:
+        raise ParameterError("disturbance", disturbance, "None with pickup (the pick-up run has its own command: "
+                             "the move, then the return)")
     if pickup:
         zero = np.zeros(3)
 
@@ -374,6 +377,11 @@ def critical_load(p: ParamSet = AS_RUN, *, gravity: bool = False, targets_in=Non
 
     Returns ``{"critical_load", "criterion", "evaluations", "wall_time_s"}``.
     """
+    if engine not in ("mujoco", "reference"):
+        raise ParameterError("engine", engine, "'mujoco' or 'reference'")
+    if isinstance(probes, bool) or not isinstance(probes, (int, np.integer)) or probes < 1:
+        raise ParameterError("probes", probes, "a whole number of probes per round >= 1")
+    duration = check_finite_number("duration", duration, lo=1e-4, hi=10.0)
     fn = _overshoots if engine == "mujoco" else _overshoots_reference
     t0 = time.perf_counter()
     pool = ProcessPoolExecutor(probes) if probes > 1 else None

@@ -298,7 +298,10 @@ def run(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False, du
         raise ParameterError("gravity_sign", gravity_sign, "three of +1 / -1")
     if gravity_torque != "pose" and gravity_sign != (1.0, 1.0, 1.0):
         raise ParameterError("gravity_sign", gravity_sign, "(1, 1, 1) with gravity_torque='start' (one hypothesis at a time)")
-    hyp = gravity and (gravity_torque != "pose" or gravity_sign != (1.0, 1.0, 1.0))
+    hyp = gravity_torque != "pose" or gravity_sign != (1.0, 1.0, 1.0)
+    if hyp and not gravity:
+        raise ParameterError("gravity_torque/gravity_sign", (gravity_torque, gravity_sign),
+                             "the defaults ('pose', (1, 1, 1)) without gravity (they are gravity hypotheses)")
     duration = check_finite_number("duration", duration, lo=1e-3, hi=20.0)
     delay3 = check_finite_number("delay3", delay3, lo=0.0, hi=5.0)
     h = check_finite_number("timestep", timestep, lo=1e-7, hi=p.v("T"))
@@ -462,15 +465,18 @@ def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=Non
         raise ParameterError("kind", kind, "'overshoot' or 'carry'")
     if engine not in ("mujoco", "reference"):
         raise ParameterError("engine", engine, "'mujoco' or 'reference'")
-    duration = duration or (1.0 if gravity else DURATION)
+    duration = (1.0 if gravity else DURATION) if duration is None else \
+        check_finite_number("duration", duration, lo=1e-3, hi=20.0)
     t0 = time.perf_counter()
-    own = pool is None and probes > 1
-    if own:
-        pool = ProcessPoolExecutor(probes)
     delay3 = check_finite_number("delay3", delay3, lo=0.0, hi=5.0)
     joints = tuple(sorted(set(int(j) for j in joints)))
     if not joints or any(j not in (0, 1, 2) for j in joints):
         raise ParameterError("joints", joints, "a non-empty subset of (0, 1, 2) (waist, shoulder, elbow)")
+    if isinstance(probes, bool) or not isinstance(probes, (int, np.integer)) or probes < 1:
+        raise ParameterError("probes", probes, "a whole number of probes per round >= 1")
+    own = pool is None and probes > 1
+    if own:
+        pool = ProcessPoolExecutor(probes)
     mk = lambda x: (p, float(x), gravity, targets, duration, engine, kind, listing, delay3, joints)  # noqa: E731
     try:
         res = threshold_search(_fails, mk, lo=lo, hi=hi, tol=tol, probes=probes, pool=pool if probes > 1 else None)
