@@ -120,3 +120,28 @@ def test_sweep_api_refuses_a_factor_the_runs_never_read(tmp_path):
     with pytest.raises(ParameterError, match="DELT is not read"):
         sweep.run_sweep("rectangular", design, out_dir=tmp_path / "s", metrics=["move_time_s"], progress=False,
                         plots=False)
+
+
+def test_pogo_feasibility_and_sampling_refuse_what_would_hang_or_change_the_law():
+    with pytest.raises(ParameterError, match="accuracy_deg"):
+        pogo.feasibility_map(pogo.AS_RUN, accuracy_deg=0.0, kappas=[8.0], mws=[0.25])   # used to hang
+    with pytest.raises(ParameterError, match="volts"):
+        pogo.feasibility_map(pogo.AS_RUN, volts=float("nan"), kappas=[8.0], mws=[0.25])  # used to give 0°
+    with pytest.raises(ParameterError, match="kappas"):
+        pogo.feasibility_map(pogo.AS_RUN, kappas=[-5.0], mws=[0.25])
+    with pytest.raises(ParameterError, match="timestep"):
+        pogo.run_recovery(pogo.AS_RUN, a0_deg=2.0, duration=0.1, timestep=3e-4)   # not a divisor of Ts
+
+
+def test_flexible_model_and_reference_refuse_silent_substitutes():
+    from mjarm.reference import flexible_erls as erls
+    with pytest.raises(ParameterError, match="n_segments"):
+        fx.physical_model(0.0, n_segments=2.7)
+    with pytest.raises(ParameterError, match="zeta_struct"):
+        fx.physical_model(0.0, zeta_struct=-1.0)
+    with pytest.raises(ParameterError, match="from_file"):
+        fx.physical_model(0.0, n_segments=4, from_file=True)
+    with pytest.raises(ValueError, match="method='abc'"):         # the reference imports nothing of mjarm
+        erls.simulate_thesis(erls.ErlsModel(0.0), method="abc")   # used to run Euler
+    with pytest.raises(ValueError, match="input='xyz'"):
+        erls.simulate_thesis(erls.ErlsModel(0.0), input="xyz")    # used to run the planned ramp

@@ -376,8 +376,16 @@ def simulate_thesis(model: ErlsModel, *, target: float = 1.0, kv: float = 2.0, k
         on_diverge: ``"raise"`` (FloatingPointError) or ``"truncate"``: return the run up to the last
             step before the divergence test fails (for plotting a diverging run).
     """
+    if method not in ("ab2", "euler", "rk4"):
+        raise ValueError(f"simulate_thesis: method={method!r}; allowed 'ab2', 'euler' or 'rk4'")
+    if input not in ("step", "planned"):
+        raise ValueError(f"simulate_thesis: input={input!r}; allowed 'step' or 'planned'")
+    if on_diverge not in ("raise", "truncate"):
+        raise ValueError(f"simulate_thesis: on_diverge={on_diverge!r}; allowed 'raise' or 'truncate'")
     c = model.c
     h = c.DELT if dt is None else dt
+    if not (math.isfinite(duration) and duration > 0 and math.isfinite(h) and 0 < h <= duration):
+        raise ValueError(f"simulate_thesis: duration={duration!r}, dt={h!r}; allowed 0 < dt <= duration, finite")
     n = int(round(duration / h))
     L = c.L
     if V0 is None:

@@ -199,9 +199,10 @@ def build_spec(*, n_segments: int = DEFAULT_N, layout: str = DEFAULT_LAYOUT, loa
     Hinge stiffness k = EI/ℓ (ℓ = L/N: the curvature of a cell lumped at its hinge); damping
     c = (2ζ/ω₁)·k, ω₁ the Euler-Bernoulli clamped first frequency with the payload.
     """
+    if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) or not 1 <= n_segments <= 200:
+        raise ParameterError("n_segments", n_segments, "an integer in [1, 200]")      # 2.7 used to build 2
     n = int(n_segments)
-    if n < 1 or n > 200:
-        raise ParameterError("n_segments", n_segments, "an integer in [1, 200]")
+    zeta_struct = check_finite_number("zeta_struct", zeta_struct, lo=0.0, hi=1.0)
     beam = beam or Beam.from_params()
     load_kg = check_finite_number("load", load_kg, lo=0.0, hi=20.0)
     root, pieces = segment_lengths(beam.L, n, layout)
@@ -296,6 +297,9 @@ def physical_model(load_kg: float = 0.0, *, n_segments: int = DEFAULT_N, layout:
                and (beam is None or beam == Beam.from_params()))
     if from_file is None:
         from_file = default
+    elif from_file and not default:
+        raise ParameterError("from_file", from_file, "False or None with a discretisation, damping or beam other "
+                             "than the file's (the file holds the defaults)")
     if from_file:
         spec = load_spec("flexible_link")
         set_payload(spec, load_kg)

@@ -410,11 +410,18 @@ def feasibility_map(p: ParamSet = AS_RUN, *, volts: float | None = None, engine:
     Returns arrays of shape (nκ, nmw) in degrees and the argmax summary.
     """
     kap, mw_axis = grid_axes(p)
-    kap = kap if kappas is None else np.asarray(kappas, float)
-    mw_axis = mw_axis if mws is None else np.asarray(mws, float)
+    kap = kap if kappas is None else np.asarray(kappas, float).ravel()
+    mw_axis = mw_axis if mws is None else np.asarray(mws, float).ravel()
+    for name, arr, hi in (("kappas", kap, 100.0), ("mws", mw_axis, 5.0)):
+        if arr.size == 0 or not np.all(np.isfinite(arr)) or not np.all((arr > 0) & (arr <= hi)):
+            raise ParameterError(name, arr.tolist(), f"a non-empty list of finite values in (0, {hi:g}]")
     K, MW = np.meshgrid(kap, mw_axis, indexing="ij")
-    V = p.si("V_feas") if volts is None else float(volts)
-    acc = p.v("accuracy") if accuracy_deg is None else accuracy_deg
+    V = p.si("V_feas") if volts is None else check_finite_number("volts", volts, lo=0.0, lo_open=True, hi=48.0)
+    acc = p.v("accuracy") if accuracy_deg is None else \
+        check_finite_number("accuracy_deg", accuracy_deg, lo=0.0, lo_open=True, hi=90.0)   # 0 never ends
+    if fine_deg is not None:
+        fine_deg = check_finite_number("fine_deg", fine_deg, lo=0.0, lo_open=True, hi=90.0)
+    duration = check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=120.0)
     t0 = time.perf_counter()
     own = None
     if engine == "mujoco":
@@ -883,7 +890,10 @@ class SampledController:
     def __init__(self, model, law: BalanceLaw):
         self.law = law
         self.drive = DCMotorDrive(model, ["motor"])
-        self.every = max(1, int(round(law.s.Ts / model.opt.timestep)))
+        h = model.opt.timestep
+        self.every = max(1, int(round(law.s.Ts / h)))
+        if abs(self.every * h - law.s.Ts) > 1e-9 * law.s.Ts:       # else the law's sample period would change
+            raise ParameterError("timestep", h, f"a divisor of the sensors' sample time Ts = {law.s.Ts:g} s")
         self.qa, self.qw, self.da, self.dw = _ids(model)
         self.acc_adr = int(model.sensor("accel").adr[0])
         self.k = 0
