@@ -291,23 +291,11 @@ def test_speed_loop_step_allocates_no_containers():
     Traced over windows of 1000 calls after a warm-up, the best of three: nothing left behind beyond
     64 B and a peak below 1 kB (the float temporaries of the arithmetic; the list-based version
     allocated two lists per section per step)."""
-    import tracemalloc
+    from _alloc import best_traced_window
     model, data = agv.build_model()
     loop = agv.SpeedLoop(2, period=model.opt.timestep, reference=agv.StepReference(1.0))
     loop.reset(model, data)
     for _ in range(200):
         loop(model, data)
-    windows = []
-    tracemalloc.start()
-    try:
-        for _ in range(3):
-            tracemalloc.reset_peak()
-            cur0, _ = tracemalloc.get_traced_memory()
-            for _ in range(1000):
-                loop(model, data)
-            cur, peak = tracemalloc.get_traced_memory()
-            windows.append((cur - cur0, peak - cur0))
-    finally:
-        tracemalloc.stop()
-    assert min(w[0] for w in windows) < 64 and min(w[1] for w in windows) < 1000, windows
-
+    left, peak, windows = best_traced_window(lambda: loop(model, data))
+    assert left < 64 and peak < 1000, windows

@@ -194,7 +194,7 @@ def test_controller_step_writes_into_its_buffers(name, law):
     one-time event elsewhere in the process, such as a cache filled or a collection, lands in one window
     only): nothing left behind beyond 64 B and a peak below 1.6 kB (measured 904-1384 B; with the
     temporaries it was 1144-2768 B)."""
-    import tracemalloc
+    from _alloc import best_traced_window
     model = pp.build(timestep=1e-3)
     d = mujoco.MjData(model)
     ctl, _ = pp.make_controller(name, law, model)
@@ -202,20 +202,11 @@ def test_controller_step_writes_into_its_buffers(name, law):
     for _ in range(200):
         ctl(model, d)
         d.time += 1e-3
-    windows = []
-    tracemalloc.start()
-    try:
-        for _ in range(3):
-            tracemalloc.reset_peak()
-            cur0, _ = tracemalloc.get_traced_memory()
-            for _ in range(1000):
-                ctl(model, d)
-                d.time += 1e-3
-            cur, peak = tracemalloc.get_traced_memory()
-            windows.append((cur - cur0, peak - cur0))
-    finally:
-        tracemalloc.stop()
-    left, peak = min(w[0] for w in windows), min(w[1] for w in windows)
+
+    def step():
+        ctl(model, d)
+        d.time += 1e-3
+    left, peak, windows = best_traced_window(step)
     assert left < 64 and peak < 1600, windows
 
 
