@@ -145,3 +145,10 @@ def test_flexible_model_and_reference_refuse_silent_substitutes():
         erls.simulate_thesis(erls.ErlsModel(0.0), method="abc")   # used to run Euler
     with pytest.raises(ValueError, match="input='xyz'"):
         erls.simulate_thesis(erls.ErlsModel(0.0), input="xyz")    # used to run the planned ramp
+
+
+def test_pogo_reference_refuses_a_nan_voltage_instead_of_hanging():
+    from mjarm.reference import pogo as pref
+    c = pogo.constants(pogo.AS_RUN)
+    with pytest.raises(ValueError, match="volts=nan"):
+        pref.integrate(c, [0.1, 0, 0, 0, 0], np.linspace(0, 0.1, 5), volts=float("nan"))

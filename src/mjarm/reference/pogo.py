@@ -137,6 +137,12 @@ def integrate(c: Constants, x0, t_eval, *, volts=0.0, form: str = "report", c_pe
     else:
         raise ValueError(f"form must be 'report' or 'lagrange', not {form!r}")
     t_eval = np.asarray(t_eval, float)
+    # a non-finite input never meets DOP853's tolerance: the step shrinks without end (a hang, not an error)
+    if not callable(volts) and not math.isfinite(float(volts)):
+        raise ValueError(f"integrate: volts={volts!r}; allowed a finite number or a function volts(t, x)")
+    if not (np.all(np.isfinite(np.asarray(x0, float))) and np.all(np.isfinite(t_eval)) and t_eval.size >= 2
+            and np.all(np.diff(t_eval) > 0)):
+        raise ValueError("integrate: x0 and t_eval must be finite, t_eval increasing with at least 2 points")
     sol = solve_ivp(f, (float(t_eval[0]), float(t_eval[-1])), np.asarray(x0, float), method="DOP853",
                     t_eval=t_eval, rtol=rtol, atol=atol)
     if not sol.success:
