@@ -152,3 +152,19 @@ def test_pogo_reference_refuses_a_nan_voltage_instead_of_hanging():
     c = pogo.constants(pogo.AS_RUN)
     with pytest.raises(ValueError, match="volts=nan"):
         pref.integrate(c, [0.1, 0, 0, 0, 0], np.linspace(0, 0.1, 5), volts=float("nan"))
+
+
+def test_a_boolean_is_a_value_only_for_a_flag():
+    with pytest.raises(ParameterError, match="Kt=True"):
+        R.AS_RUN.replace(Kt=True)                    # used to be taken as 1.0 oz·in/A
+    assert R.AS_RUN.replace(gravity_load_in_TL3=True).v("gravity_load_in_TL3") == 1.0
+
+
+def test_the_reference_replays_check_their_inputs_like_the_mujoco_runs():
+    from mjarm.systems import revolute as V
+    with pytest.raises(ParameterError, match="load"):
+        R.reference_run(R.AS_RUN, load=-1.0)
+    with pytest.raises(ParameterError, match="velocity"):
+        R.reference_run(R.AS_RUN, velocity="xyz", duration=0.001)     # used to use the measured velocity
+    with pytest.raises(ParameterError, match="duration"):
+        V.reference_run(V.PUBLISHED, duration=float("nan"))

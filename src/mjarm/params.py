@@ -51,7 +51,9 @@ class Param:
         return self.value * self.to_si
 
     def with_value(self, value) -> "Param":
-        """A copy with a new (validated) value in source units."""
+        """A copy with a new (validated) value in source units (True / False only for a flag)."""
+        if isinstance(value, bool) and self.unit != "flag":
+            raise ParameterError(self.name, value, f"a number in {self.unit} (a boolean is taken only by a flag)")
         v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open)
         if self.integer and not v.is_integer():
             lo = "-inf" if self.lo is None else f"{self.lo:g}"

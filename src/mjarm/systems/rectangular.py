@@ -290,6 +290,10 @@ def reference_run(p: ParamSet = AS_RUN, *, load: float = 0.0, gravity: bool = Fa
                   targets_in=None, disturbance: dict | None = None, velocity: str = "measured") -> Move:
     """The same move by the independent DSL replay (RK4 at DELT, SAMPLE at T), thesis units."""
     from ..reference.curve_following_dsl import DSLAxes, DSLController, simulate as dsl_simulate
+    load = check_finite_number("load", load, lo=0.0, hi=LOAD_MAX)
+    duration = check_finite_number("duration", duration, lo=1e-4, hi=10.0)
+    if velocity not in ("measured", "estimator"):       # CurveFollower's choices (it checks its own)
+        raise ParameterError("velocity", velocity, "'measured' or 'estimator'")
     r = p.v("r")
     targets = np.array([p.v("RX"), p.v("RY"), p.v("RZ")] if targets_in is None else targets_in, float)
     ref = targets / r

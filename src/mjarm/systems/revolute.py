@@ -363,6 +363,8 @@ def reference_run(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool =
     SAMPLE section (estimator, FLAG, eq. 4.9).
     """
     from ..reference.revolute_dsl import simulate as ref_simulate
+    load = check_finite_number("load", load, lo=0.0, hi=LOAD_MAX)
+    duration = check_finite_number("duration", duration, lo=1e-3, hi=20.0)
     targets = step_targets(p, targets)
     cst = reference_constants(p, load=load, gravity=gravity)
     lst = listing_for(p, **listing)
