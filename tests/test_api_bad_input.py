@@ -168,3 +168,16 @@ def test_the_reference_replays_check_their_inputs_like_the_mujoco_runs():
         R.reference_run(R.AS_RUN, velocity="xyz", duration=0.001)     # used to use the measured velocity
     with pytest.raises(ParameterError, match="duration"):
         V.reference_run(V.PUBLISHED, duration=float("nan"))
+
+
+@pytest.mark.parametrize("make, name", [
+    (lambda S: S.Design("grid", (S.Factor("Kt", 14.0, 15.0, -3),)), "levels"),
+    (lambda S: S.Design("grid", (S.Factor("Kt", 14.0, 15.0, 2),), n=50, seed=3), "design"),   # used to be ignored
+    (lambda S: S.Design("monte_carlo", (S.Factor("Kt", 14.0, 15.0),), n=-2), "n"),
+    (lambda S: S.Design("monte_carlo", (S.Factor("Kt", 15.0, 14.0),), n=2), "factor Kt"),
+    (lambda S: S.Design("cases", (S.Factor("Kt", 0.0, 0.0),), cases=((14.4, 0.9),)), "case"),
+])
+def test_a_sweep_design_is_checked_when_made(make, name):
+    from mjarm import sweep
+    with pytest.raises(ParameterError, match=name):
+        make(sweep)

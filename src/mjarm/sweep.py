@@ -89,6 +89,31 @@ class Design:
     seed: int = 0
     cases: tuple[tuple[float, ...], ...] = ()
 
+    def __post_init__(self):
+        """Refuse a design that would fail inside numpy or silently ignore a field."""
+        def count(name, v, lo):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise ParameterError(name, v, f"a whole number >= {lo}")
+        if self.kind not in ("grid", "monte_carlo", "cases"):
+            raise ParameterError("design", self.kind, "grid, monte_carlo or cases")
+        for f in self.factors:
+            if not (math.isfinite(f.lo) and math.isfinite(f.hi) and f.lo <= f.hi):
+                raise ParameterError(f"factor {f.name}", (f.lo, f.hi), "finite ends with lo <= hi")
+        if self.kind == "grid":
+            for f in self.factors:
+                count(f"factor {f.name} levels", f.n, 1)
+            if self.n or self.seed or self.cases:
+                raise ParameterError("design", "grid", "no n, seed or cases (a grid's levels are its factors' n)")
+        elif self.kind == "monte_carlo":
+            count("n", self.n, 1)
+            count("seed", self.seed, 0)
+            if self.cases or any(f.n for f in self.factors):
+                raise ParameterError("design", "monte_carlo", "no cases and no factor levels (samples are uniform)")
+        else:
+            for c in self.cases:
+                if len(c) != len(self.factors) or not all(math.isfinite(float(x)) for x in c):
+                    raise ParameterError("case", c, f"{len(self.factors)} finite values, one per factor")
+
     def table(self):
         """The inputs, a pandas DataFrame with ``run_id`` and one float column per factor."""
         import pandas as pd
