@@ -60,3 +60,15 @@ def check_finite_number(name: str, value, *, lo: float | None = None, hi: float 
     if hi is not None and x > hi:
         raise ParameterError(name, value, allowed)
     return x
+
+
+def check_count(name: str, value, *, lo: int = 1, hi: int | None = None, what: str = "") -> int:
+    """Return ``int(value)`` for a whole number (an int, not a bool or a float) in [lo, hi], or raise
+    :class:`ParameterError` naming ``name`` (``what``: what is counted, for the message)."""
+    import numbers
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < lo or \
+            (hi is not None and value > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise ParameterError(name, value, f"a whole number{' of ' + what if what else ''} {rng}")
+    return int(value)
+

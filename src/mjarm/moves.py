@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .errors import ParameterError, check_finite_number
+from .errors import ParameterError, check_count, check_finite_number
 
 
 @dataclasses.dataclass
@@ -87,8 +87,7 @@ def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: flo
     if not lo < hi:
         raise ParameterError("lo", lo, f"below hi = {hi:g} (an empty bracket)")
     check_finite_number("tol", tol, lo=0.0, lo_open=True)
-    if isinstance(probes, bool) or not isinstance(probes, (int, np.integer)) or probes < 1:
-        raise ParameterError("probes", probes, "a whole number of probes per round >= 1")
+    check_count("probes", probes, what="probes per round")
     nev, lo0 = 1, float(lo)
     if not fails(make_args(hi)):
         return {"lo": hi, "hi": hi, "evaluations": nev, "failed_at_hi": False}

@@ -32,7 +32,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from .errors import NonFiniteStateError, ParameterError, check_finite_number
+from .errors import NonFiniteStateError, check_count, check_finite_number
 
 _WARN = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
          mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADCTRL)
@@ -166,6 +166,11 @@ def check_state(system: str, model, data, warn0, t_now: float, t_prev: float) ->
                                       f"state{said}")
 
 
+#: the longest run :func:`simulate` takes [s]: a bound on the record it allocates, not a physical limit
+#: (the longest study here, pick-and-place's 40 cycles, is 200 s; 1e5 s is 27.8 h simulated)
+MAX_DURATION_S = 1e5
+
+
 def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller | None, *,
              duration: float, signals: dict[str, Signal], record_every: int = 1,
              system: str = "", meta: dict | None = None,
@@ -180,9 +185,8 @@ def simulate(model: mujoco.MjModel, data: mujoco.MjData, controller: Controller 
         :class:`Trace`.
     """
     h = model.opt.timestep
-    duration = check_finite_number("duration", duration, lo=h, hi=1e5)      # at least one step
-    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
-        raise ParameterError("record_every", record_every, "a whole number of steps >= 1")
+    duration = check_finite_number("duration", duration, lo=h, hi=MAX_DURATION_S)      # at least one step
+    check_count("record_every", record_every, what="steps")
     nsteps = int(round(duration / h))
     nrec = nsteps // record_every + 1
     first = {k: np.asarray(s.fn(model, data), float) for k, s in signals.items()}

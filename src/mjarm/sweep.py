@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MjarmError, ParameterError, check_finite_number
+from .errors import MjarmError, ParameterError, check_count, check_finite_number
 from .params import ParamSet, parse_assignments, refuse_override
 
 SCHEMA = "mjarm-sweep/1"
@@ -91,9 +91,6 @@ class Design:
 
     def __post_init__(self):
         """Refuse a design that would fail inside numpy or silently ignore a field."""
-        def count(name, v, lo):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-                raise ParameterError(name, v, f"a whole number >= {lo}")
         if self.kind not in ("grid", "monte_carlo", "cases"):
             raise ParameterError("design", self.kind, "grid, monte_carlo or cases")
         for f in self.factors:
@@ -101,12 +98,12 @@ class Design:
                 raise ParameterError(f"factor {f.name}", (f.lo, f.hi), "finite ends with lo <= hi")
         if self.kind == "grid":
             for f in self.factors:
-                count(f"factor {f.name} levels", f.n, 1)
+                check_count(f"factor {f.name} levels", f.n)
             if self.n or self.seed or self.cases:
                 raise ParameterError("design", "grid", "no n, seed or cases (a grid's levels are its factors' n)")
         elif self.kind == "monte_carlo":
-            count("n", self.n, 1)
-            count("seed", self.seed, 0)
+            check_count("n", self.n, what="samples")
+            check_count("seed", self.seed, lo=0)
             if self.cases or any(f.n for f in self.factors):
                 raise ParameterError("design", "monte_carlo", "no cases and no factor levels (samples are uniform)")
         else:

@@ -27,7 +27,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..bench import BenchCase
-from ..errors import NonFiniteStateError, ParameterError, check_finite_number
+from ..errors import NonFiniteStateError, ParameterError, check_count, check_finite_number
 from ..params import P, ParamSet, assign_to_sets, parse_assignments, refuse_override
 from ..plots import AXIS_COLORS, COLORS, new_figure, save
 from ..reference import flexible_beam as eb
@@ -199,9 +199,7 @@ def build_spec(*, n_segments: int = DEFAULT_N, layout: str = DEFAULT_LAYOUT, loa
     Hinge stiffness k = EI/ℓ (ℓ = L/N: the curvature of a cell lumped at its hinge); damping
     c = (2ζ/ω₁)·k, ω₁ the Euler-Bernoulli clamped first frequency with the payload.
     """
-    if isinstance(n_segments, bool) or not isinstance(n_segments, (int, np.integer)) or not 1 <= n_segments <= 200:
-        raise ParameterError("n_segments", n_segments, "an integer in [1, 200]")      # 2.7 used to build 2
-    n = int(n_segments)
+    n = check_count("n_segments", n_segments, lo=1, hi=200)      # a float: 2.7 used to build 2
     zeta_struct = check_finite_number("zeta_struct", zeta_struct, lo=0.0, hi=1.0)
     beam = beam or Beam.from_params()
     load_kg = check_finite_number("load", load_kg, lo=0.0, hi=20.0)

@@ -21,7 +21,7 @@ import numpy as np
 from .. import units as U
 from ..actuators import DCMotorDrive, dcmotor_voltage_scale
 from ..controllers.curve_following import CurveFollower, JointEncoders
-from ..errors import ParameterError, check_finite_number
+from ..errors import ParameterError, check_count, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
@@ -383,8 +383,7 @@ def critical_load(p: ParamSet = AS_RUN, *, gravity: bool = False, targets_in=Non
     """
     if engine not in ("mujoco", "reference"):
         raise ParameterError("engine", engine, "'mujoco' or 'reference'")
-    if isinstance(probes, bool) or not isinstance(probes, (int, np.integer)) or probes < 1:
-        raise ParameterError("probes", probes, "a whole number of probes per round >= 1")
+    check_count("probes", probes, what="probes per round")
     duration = check_finite_number("duration", duration, lo=1e-4, hi=10.0)
     fn = _overshoots if engine == "mujoco" else _overshoots_reference
     t0 = time.perf_counter()

@@ -29,7 +29,7 @@ import numpy as np
 from .. import units as U
 from ..actuators import DCMotorDrive, dcmotor_voltage_scale
 from ..controllers.curve_following import CurveFollower, JointEncoders
-from ..errors import ParameterError, check_finite_number
+from ..errors import ParameterError, check_count, check_finite_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
@@ -474,8 +474,7 @@ def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=Non
     joints = tuple(sorted(set(int(j) for j in joints)))
     if not joints or any(j not in (0, 1, 2) for j in joints):
         raise ParameterError("joints", joints, "a non-empty subset of (0, 1, 2) (waist, shoulder, elbow)")
-    if isinstance(probes, bool) or not isinstance(probes, (int, np.integer)) or probes < 1:
-        raise ParameterError("probes", probes, "a whole number of probes per round >= 1")
+    check_count("probes", probes, what="probes per round")
     own = pool is None and probes > 1
     if own:
         pool = ProcessPoolExecutor(probes)
