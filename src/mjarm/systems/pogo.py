@@ -365,6 +365,11 @@ def _respec(spec, p, *, kappa, mw):
 # ----------------------------------------------------------------------------------------------
 # Feasibility map (sec. 2.4, figs 7-8, appendix A2)
 # ----------------------------------------------------------------------------------------------
+#: the largest voltage a run, a feasibility map or a sweep takes [V]: twice the 24 V supply (A2 'Vmax = 24'),
+#: room for the report's over-voltage what-ifs; and the longest run [s]: 30× the 4 s closed-loop default,
+#: a bound on the record, not physics
+VOLTS_MAX = 48.0
+DURATION_MAX_S = 120.0
 FEAS_DURATION = 2.0     # s; the Simulink stop time is not printed.  Runs are decided (upright or
                         # past 90°) well inside 2 s; the test doubles it and gets the same map.
 
@@ -416,12 +421,12 @@ def feasibility_map(p: ParamSet = AS_RUN, *, volts: float | None = None, engine:
         if arr.size == 0 or not np.all(np.isfinite(arr)) or not np.all((arr > 0) & (arr <= hi)):
             raise ParameterError(name, arr.tolist(), f"a non-empty list of finite values in (0, {hi:g}]")
     K, MW = np.meshgrid(kap, mw_axis, indexing="ij")
-    V = p.si("V_feas") if volts is None else check_finite_number("volts", volts, lo=0.0, lo_open=True, hi=48.0)
+    V = p.si("V_feas") if volts is None else check_finite_number("volts", volts, lo=0.0, lo_open=True, hi=VOLTS_MAX)
     acc = p.v("accuracy") if accuracy_deg is None else \
         check_finite_number("accuracy_deg", accuracy_deg, lo=0.0, lo_open=True, hi=90.0)   # 0 never ends
     if fine_deg is not None:
         fine_deg = check_finite_number("fine_deg", fine_deg, lo=0.0, lo_open=True, hi=90.0)
-    duration = check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=120.0)
+    duration = check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
     t0 = time.perf_counter()
     own = None
     if engine == "mujoco":
@@ -943,7 +948,7 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
                                  "non-finite entries", "finite numbers")
     if not np.all(np.abs(a0_chk) <= math.pi):
         raise ParameterError("a0_rad", float(np.max(np.abs(a0_chk))), "angles in [-pi, pi] rad")
-    check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=120.0)
+    check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
     spec = build_spec(p, timestep=timestep)
     for s in list(spec.sensors):                 # keep only what the law reads (same dynamics)
         if s.name != "accel":
@@ -1181,13 +1186,13 @@ def _resolve(args):
     kappa = None if args.gear is None else check_finite_number("--gear", args.gear, lo=0.0, lo_open=True, hi=100.0)
     mw = None if args.wheel_mass is None else check_finite_number("--wheel-mass", args.wheel_mass, lo=0.0,
                                                                   lo_open=True, hi=5.0)
-    volts = p.si("Vmax") if args.voltage is None else check_finite_number("--voltage", args.voltage, lo=0.0, hi=48.0)
+    volts = p.si("Vmax") if args.voltage is None else check_finite_number("--voltage", args.voltage, lo=0.0, hi=VOLTS_MAX)
     if args.controller not in ("none", "bangbang", "lqr"):
         raise ParameterError("--controller", args.controller, "'none', 'bangbang' or 'lqr'")
     if args.controller != "none" and volts <= 0:
         raise ParameterError("--voltage", args.voltage, "a positive saturation voltage for a closed loop")
     dur = args.duration if args.duration is not None else (2.0 if args.controller == "none" else 4.0)
-    dur = check_finite_number("--duration", dur, lo=0.0, lo_open=True, hi=120.0)
+    dur = check_finite_number("--duration", dur, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
     return p, angle, kappa, mw, volts, dur
 
 
@@ -1259,7 +1264,7 @@ class SweepAdapter:
     UNITS = {"max_angle_deg": "deg", "fine_angle_deg": "deg", "inertia_ratio": "-"}
     OPTIONS = {"volts": float("nan"), "duration": FEAS_DURATION, "accuracy": 0.5, "fine": 0.05}
     # (lo, hi, "open" = (lo, hi]) as `mjarm run pogo` takes them; the bisections need positive widths
-    OPTION_RANGES = {"volts": (0.0, 48.0, "open"), "duration": (0.0, 120.0, "open"),
+    OPTION_RANGES = {"volts": (0.0, VOLTS_MAX, "open"), "duration": (0.0, DURATION_MAX_S, "open"),
                      "accuracy": (0.0, 10.0, "open"), "fine": (0.0, 10.0, "open")}
 
     def base(self, params: str, sets: dict) -> ParamSet:
