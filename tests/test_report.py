@@ -365,22 +365,26 @@ def test_non_finite_cross_validation_is_a_failure_and_wins_over_finite_runs():
 def test_an_explained_value_must_be_stated_in_its_erratum():
     """An ``explained`` comparison's value has to appear in its erratum's section (2-5 significant
     digits, ms/%/exponent forms, either minus sign), so an erratum that no longer matches the code is
-    listed as a problem; flags 0/1, non-numbers and non-finite values ("never settles", said in words) are
-    not checked."""
+    listed as a problem; a non-finite value must be said in words ("never settles", "not within");
+    flags 0/1 and non-numbers are not checked."""
     import math
 
     from mjarm.report import errata_sections, erratum_states_value
     doc = {"file": "x.md", "ids": {}, "text": "# t\n\n## X-01: a\nours 381.5 ms, a gain of −2.51e-3 and 4.735·10⁻⁴.\n\n"
-                                                  "## X-02: b\nnothing numeric here\n"}
+                                                  "## X-02: b\nnothing numeric here\n\n"
+                                                  "## X-03: c\nJOINT1 never settles with these gains.\n\n"
+                                                  "## X-04: d\nposition not within 0.01 rad after 30 s\n"}
     sec = errata_sections([doc])
-    assert set(sec) == {"X-01", "X-02"} and "381.5" in sec["X-01"] and "381.5" not in sec["X-02"]
+    assert set(sec) == {"X-01", "X-02", "X-03", "X-04"} and "381.5" in sec["X-01"] and "381.5" not in sec["X-02"]
     assert erratum_states_value(sec["X-01"], 0.38149999)          # printed in ms
     assert erratum_states_value(sec["X-01"], -0.0025100)          # exponent form, typographic minus
     assert erratum_states_value(sec["X-01"], 4.7352e-4)           # ·10⁻⁴
     assert not erratum_states_value(sec["X-01"], 0.4215)          # a value the erratum does not state
     assert not erratum_states_value(sec["X-02"], 381.5)
     assert erratum_states_value(sec["X-02"], 1.0) and erratum_states_value(sec["X-02"], None)
-    assert erratum_states_value(sec["X-02"], float("nan")) and erratum_states_value(sec["X-02"], math.inf)
+    # a non-finite value ("never settles") must be said in words: X-02 does not, X-03 does
+    assert not erratum_states_value(sec["X-02"], float("nan")) and not erratum_states_value(sec["X-02"], math.inf)
+    assert erratum_states_value(sec["X-03"], float("nan")) and erratum_states_value(sec["X-04"], float("nan"))
     # no chance matches: a one-digit rendering, another number's digits, a sign, a rounding carry
     assert not erratum_states_value("a grid step of 0.01 deg", 9.7174)
     assert not erratum_states_value("ratio 0.01", 12.0) and erratum_states_value("3 A", 3.0)

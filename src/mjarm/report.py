@@ -383,13 +383,22 @@ def _renderings(value: float) -> set[str]:
     return out | {r.replace("-", "−") for r in out}
 
 
+#: how an erratum says in words that a quantity has no finite value ("never settles", "not within
+#: 0.01 rad after 30 s", "does not converge", "neither converges")
+_NO_VALUE_WORDS = re.compile(r"\bnever\b|\bNaN\b|\bnot within\b|\bnot reachable\b|\bundefined\b"
+                             r"|\b(?:does not|neither) (?:settles?|completes?|reach(?:es)?|converges?|finish(?:es)?)\b",
+                             re.IGNORECASE)
+
+
 def erratum_states_value(section: str, value) -> bool:
     """Whether the erratum's text prints mjarm's ``value`` (:func:`_renderings`; a whole number of the
-    text, and a positive value not preceded by a minus); flags (0, 1), non-numbers (None, lists) and
-    non-finite values are not checked: a NaN is "never happens" (e.g. a joint that never settles,
-    E000-V01), which an erratum says in words, not digits."""
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value in (0.0, 1.0):
+    text, and a positive value not preceded by a minus).  A non-finite value is "never happens" (a joint
+    that never settles, E000-V01), which the erratum must say in words (:data:`_NO_VALUE_WORDS`); flags
+    (0, 1) and non-numbers (None, lists) are not checked."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or value in (0.0, 1.0):
         return True
+    if not math.isfinite(value):
+        return _NO_VALUE_WORDS.search(section) is not None
     text = section.replace("\u2009", "").replace("\u202f", "")
     alternatives = "|".join(re.escape(r) for r in sorted(_renderings(float(value)), key=len, reverse=True))
     before = r"(?<![\d.])" if value < 0 else r"(?<![\d.\-−])"
