@@ -6,6 +6,7 @@ import math
 import pytest
 
 from mjarm.cli import main
+from mjarm.errors import ParameterError
 
 
 def _err(capsys):
@@ -93,9 +94,13 @@ def test_every_flag_parameter_is_a_0_or_1_whole_value():
     for name in registry.SYSTEMS:
         for ps in getattr(importlib.import_module(f"mjarm.systems.{name}"), "PARAM_SETS", {}).values():
             for p in ps.values():
-                if p.unit == "flag":
+                if p.unit == "flag":          # by behaviour: 0 and 1 are taken, 0.5 and 2 refused
                     n += 1
-                    assert p.integer and (p.lo, p.hi) == (0.0, 1.0) and p.value in (0.0, 1.0), (name, p.name)
+                    assert p.value in (0.0, 1.0), (name, p.name)
+                    assert p.with_value(1.0 - p.value).value == 1.0 - p.value
+                    for bad in (0.5, 2.0):
+                        with pytest.raises(ParameterError, match=p.name):
+                            p.with_value(bad)
     assert n >= 6
 
 

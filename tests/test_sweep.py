@@ -235,3 +235,10 @@ def test_a_directory_holding_another_sweep_is_refused_or_replaced_as_asked(tmp_p
         S.run_sweep("rectangular", b, out_dir=tmp_path, **kw)
     res = S.run_sweep("rectangular", b, out_dir=tmp_path, replace_stale=True, **kw)
     assert len(res.table) == 3 and res.computed == [0] and res.table["status"].eq("ok").all()
+
+
+def test_the_critical_load_bracket_options_end_at_the_systems_load_limit():
+    from mjarm.systems import rectangular as R
+    from mjarm.systems import revolute as V
+    for ad, mod in ((S.RectangularAdapter, R), (S.RevoluteAdapter, V)):
+        assert ad.OPTION_RANGES["cl_lo"][1] == ad.OPTION_RANGES["cl_hi"][1] == mod.LOAD_MAX

@@ -45,6 +45,7 @@ from mujoco.batch import Batch, SimulationError
 from .actuators import DCMotorDrive, dcmotor_voltage_scale
 from .controllers.curve_following import CurveFollower, JointEncoders
 from .errors import NonFiniteStateError, ParameterError, check_finite_number
+from .moves import lower_end_message
 from .params import ParamSet
 
 _WARN = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -576,12 +577,6 @@ def _search_result(res: dict, n: int) -> dict:
             "evaluations": res["evaluations"], "failed": res["failed"]}
 
 
-def lower_end_message(lo: float) -> str:
-    """The failure of a simulation whose predicate already holds at the search's lower end."""
-    return (f"fails already at the search's lower end {lo:g}: its threshold is below the bracket "
-            f"(lower the lower end; a search assumes it does not fail)")
-
-
 def check_lower_end(probe, res: dict, lo: float) -> dict:
     """A search assumes its lower end ``lo`` does not fail (true for lo = 0, the unloaded arm, which is
     never probed).  For lo > 0, every simulation whose bracket still ends at ``lo`` (no probe above
@@ -590,8 +585,7 @@ def check_lower_end(probe, res: dict, lo: float) -> dict:
     (:func:`ksection_search`), updated in place; lo = 0 leaves it untouched."""
     if not lo > 0:
         return res
-    sus = np.array([i for i in np.flatnonzero(res["fails_at_hi"] & (res["lo"] == lo)) if i not in res["failed"]],
-                   np.int64)
+    sus = np.flatnonzero(res["fails_at_hi"] & (res["lo"] == lo))      # failed rows: fails_at_hi False
     if sus.size == 0:
         return res
     o, f = probe(sus, np.full(sus.size, float(lo)))
@@ -601,7 +595,7 @@ def check_lower_end(probe, res: dict, lo: float) -> dict:
     for i, bad in zip(sus, o):
         if bad:
             res["failed"].setdefault(int(i), lower_end_message(lo))
-    for i in res["failed"]:
+    for i in set(f) | {int(i) for i, bad in zip(sus, o) if bad}:      # only the rows failed here
         res["lo"][i] = res["hi"][i] = np.nan
         res["fails_at_hi"][i] = False
     return res

@@ -102,7 +102,7 @@ def measure_case(case: BenchCase, *, repeats: int = 3) -> dict:
     if case.reference is not None:
         if case.reference_closed_form:
             case.reference(T)                           # first-call costs, as in _difference
-            ref_per_sim = min(_timed(case.reference, T) for _ in range(repeats)) / T
+            ref_per_sim = _best(lambda: _timed(case.reference, T), repeats) / T
             out["reference_timing"] = "whole call (closed form)"
         else:
             ref_per_sim = _difference(case.reference, T, repeats, f"{case.system} / {case.name}, reference") / T

@@ -71,6 +71,12 @@ def compare_moves(a: Move, b: Move, metrics: Callable[[Move], dict]) -> dict:
             "move_time_diff_s": ma["move_time_s"] - mb["move_time_s"]}
 
 
+def lower_end_message(lo: float) -> str:
+    """Why a search refuses a lower end ``lo`` at which the predicate already holds (a search assumes
+    its lower end passes; :func:`threshold_search`, :func:`mjarm.batch.check_lower_end`)."""
+    return f"fails already at the search's lower end {lo:g}: the threshold is below the bracket (lower the lower end)"
+
+
 def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: float, tol: float,
                      probes: int = 1, pool=None) -> dict:
     """k-section for the smallest x in (lo, hi] with ``fails(make_args(x))`` (assumed monotone).
@@ -104,8 +110,7 @@ def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: flo
     if lo0 > 0 and lo == lo0:
         nev += 1
         if fails(make_args(lo0)):
-            raise ParameterError("lo", lo0, "a lower end of the search that does not fail (it does: the threshold "
-                                 "is below it)")
+            raise ParameterError("lo", lo0, f"a lower end that does not fail ({lower_end_message(lo0)})")
     return {"lo": lo, "hi": hi, "evaluations": nev, "failed_at_hi": True}
 
 

@@ -113,7 +113,10 @@ class ParamSet(Mapping):
         if _RECORDERS:
             for names in _RECORDERS:
                 names.add(key)
-        return self._param(key)
+        try:
+            return self._p[key]
+        except KeyError:
+            raise UnknownParameterError(key, self._p) from None
 
     def _param(self, key: str) -> Param:
         """``self[key]`` without counting as a read (for building, ``--set`` and checks)."""

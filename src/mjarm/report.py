@@ -1207,7 +1207,7 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
     import_errors = load_systems()
     exps = select(registry.EXPERIMENTS.values(), quick=quick, only=only)
     if not exps and not import_errors:
-        pool = [e for e in registry.EXPERIMENTS.values() if e.quick or not quick]
+        pool = select(registry.EXPERIMENTS.values(), quick=quick)
         have = ", ".join(sorted(e.id for e in pool)) or "none registered"
         raise ParameterError("only" if only else "quick", only if only else quick,
                              f"a selection matching at least one {'quick ' if quick else ''}experiment id "

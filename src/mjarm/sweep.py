@@ -224,6 +224,7 @@ class RectangularAdapter:
     OPTIONS = {"duration": 0.08, "cl_duration": 0.12, "cl_lo": 0.0, "cl_hi": 2.0, "cl_tol": 0.005,
                "cl_predicted": 1.0, "cl_settle_stop": 1.0}
     # (lo, hi, kind): "closed" [lo, hi], "open" (lo, hi], "flag" 0 or 1 (rectangular.run's own limits)
+    # cl_lo / cl_hi up to rectangular.LOAD_MAX (100 oz·s²/in; test_sweep checks the two agree)
     OPTION_RANGES = {"duration": (1e-4, 10.0, "closed"), "cl_duration": (1e-4, 10.0, "closed"),
                      "cl_lo": (0.0, 100.0, "closed"), "cl_hi": (0.0, 100.0, "open"), "cl_tol": (0.0, 1.0, "open"),
                      "cl_predicted": (0, 1, "flag"), "cl_settle_stop": (0, 1, "flag")}
@@ -366,6 +367,7 @@ class RevoluteAdapter:
     OPTIONS = {"duration": 1.0, "cl_duration": 0.0, "cl_lo": 0.0, "cl_hi": 0.4, "cl_tol": 0.002, "cl_probes": 2.0,
                "cl_predicted": 1.0}
     # (lo, hi, kind) as RectangularAdapter's; "count" a whole number; cl_duration 0 = critical_load's own
+    # cl_lo / cl_hi up to revolute.LOAD_MAX (10 oz·s²/in; test_sweep checks the two agree)
     OPTION_RANGES = {"duration": (1e-3, 20.0, "closed"), "cl_duration": (0.0, 20.0, "closed"),
                      "cl_lo": (0.0, 10.0, "closed"), "cl_hi": (0.0, 10.0, "open"), "cl_tol": (0.0, 1.0, "open"),
                      "cl_probes": (1, 64, "count"), "cl_predicted": (0, 1, "flag")}
@@ -794,7 +796,7 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
     else:
         ends = [(f.name, (f.lo, f.hi)) for f in design.factors]
     for name, lohi in ends:
-        if name in tuple(base):
+        if name in base:
             for end in lohi:
                 try:
                     base.replace(**{name: end})
@@ -812,8 +814,6 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
                 raise ParameterError(f"--option {k}", v, "0 or 1" if kind == "flag" else f"a whole number in [{lo}, {hi}]")
         else:
             check_finite_number(f"--option {k}", v, lo=lo, hi=hi, lo_open=kind == "open")
-        if k == "cl_tol" and not v > 0:
-            raise ParameterError(f"--option {k}", v, "a positive bisection tolerance")
     merged = {**ad.OPTIONS, **options}
     if "cl_lo" in merged and "cl_hi" in merged and not merged["cl_lo"] < merged["cl_hi"]:
         raise ParameterError("--option cl_lo", merged["cl_lo"], f"below cl_hi = {merged['cl_hi']:g} (the bracket)")

@@ -259,11 +259,13 @@ class SpeedLoop:
                  reference=None, Kcw: float = 23.75, reading: str = "corner"):
         if which not in (1, 2, "1", "2"):
             raise ParameterError("which", which, "1 or 2 (eq 7.29 or 7.30)")
+        if method not in ref.DISCRETIZATIONS:
+            raise ParameterError("method", method, "one of " + ", ".join(ref.DISCRETIZATIONS))
+        if isinstance(delay, bool) or delay not in (0, 1):      # before int(): 0.5 is not 0
+            raise ParameterError("delay", delay, "0 or 1 samples")
         secs = ref.controller_sections(which, Kcw=Kcw, reading=reading)
         self.coef = np.array([ref.first_order_coeffs(ref.discretize(c, period, method)) for c in secs])
         self.period, self.delay = period, int(delay)
-        if self.delay not in (0, 1):
-            raise ParameterError("delay", delay, "0 or 1 samples")
         self.reference = reference
 
     def reset(self, model, data):
@@ -705,11 +707,7 @@ def run_loop(ps: ParamSet = PUBLISHED, *, controller: str = "2", sampled: bool =
     if reference is None:
         raise ParameterError("reference", None, "a motor-speed reference, e.g. StepReference(1.0) or "
                              "MotorReference(profile, ...)")
-    if controller in ("1", "2", 1, 2):
-        if method not in ref.DISCRETIZATIONS:
-            raise ParameterError("method", method, "one of " + ", ".join(ref.DISCRETIZATIONS))
-        if delay not in (0, 1) or isinstance(delay, bool):
-            raise ParameterError("delay", delay, "0 or 1 samples")
+    if controller in ("1", "2", 1, 2):          # SpeedLoop checks method and delay
         if inertia is not None:
             raise ParameterError("inertia", "given", "only with a centralized controller (the speed loops have "
                                  "no model)")

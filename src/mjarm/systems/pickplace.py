@@ -560,9 +560,9 @@ def make_controller(name: str, law: str, model, *, p: ParamSet = PHYSICAL, gains
         raise ParameterError("--controller", name, "one of " + ", ".join(CONTROLLERS))
     if law not in LAWS:
         raise ParameterError("--law", law, "one of " + ", ".join(LAWS))
-    if law != "printed" and name not in ("pd", "ct"):
-        raise ParameterError("--law", law, f"'printed' with controller {name} (only pd and ct have a textbook "
-                             "form; the others would run the printed law under the textbook label)")
+    if (name, law) not in _REF_LAW:         # the one table of the (controller, law) pairs that exist
+        raise ParameterError("--law", law, f"'printed' with --controller {name} (only pd and ct have a textbook "
+                             "variant; the others would run the printed law under the textbook label)")
     traj = traj or ref.Trajectory()
     dyn = ArmDynamics(dynamics_params(p))       # nominal model (nominal 30 kg payload unless p says otherwise)
     if rotor_inertia is not None:
@@ -1290,9 +1290,6 @@ def run_cli(args) -> dict:
     law = str(getattr(args, "law", "printed"))
     if law not in LAWS:
         raise ParameterError("--law", law, "one of " + ", ".join(LAWS))
-    if law != "printed" and (ctrl, law) not in _REF_LAW:
-        raise ParameterError("--law", law, f"'printed' with --controller {ctrl} (only pd and ct have a textbook "
-                             f"variant)")
     payload = None if args.payload is None else check_finite_number("--payload", args.payload, lo=0.0, hi=500.0)
     cycles = None
     if args.cycles is not None:

@@ -370,6 +370,15 @@ def _respec(spec, p, *, kappa, mw):
 #: a bound on the record, not physics
 VOLTS_MAX = 48.0
 DURATION_MAX_S = 120.0
+
+
+def steps_per_sample(Ts: float, timestep: float) -> int:
+    """Physics steps per control sample; ParameterError unless ``timestep`` divides ``Ts`` (else the
+    law's sample period would silently change)."""
+    every = max(1, int(round(Ts / timestep)))
+    if abs(every * timestep - Ts) > 1e-9 * Ts:
+        raise ParameterError("timestep", timestep, f"a divisor of the sensors' sample time Ts = {Ts:g} s")
+    return every
 FEAS_DURATION = 2.0     # s; the Simulink stop time is not printed.  Runs are decided (upright or
                         # past 90°) well inside 2 s; the test doubles it and gets the same map.
 
@@ -895,10 +904,7 @@ class SampledController:
     def __init__(self, model, law: BalanceLaw):
         self.law = law
         self.drive = DCMotorDrive(model, ["motor"])
-        h = model.opt.timestep
-        self.every = max(1, int(round(law.s.Ts / h)))
-        if abs(self.every * h - law.s.Ts) > 1e-9 * law.s.Ts:       # else the law's sample period would change
-            raise ParameterError("timestep", h, f"a divisor of the sensors' sample time Ts = {law.s.Ts:g} s")
+        self.every = steps_per_sample(law.s.Ts, model.opt.timestep)
         self.qa, self.qw, self.da, self.dw = _ids(model)
         self.acc_adr = int(model.sensor("accel").adr[0])
         self.k = 0
@@ -976,7 +982,7 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
     col = {"a1": 1 + qa, "a2": 1 + qw, "w1": 1 + model.nq + da, "w2": 1 + model.nq + dw,
            "i": 1 + model.nq + model.nv + int(model.actuator("motor").actadr[0])}
     law.reset(state[:, col["a2"]], acc)
-    every = int(round(law.s.Ts / timestep))
+    every = steps_per_sample(law.s.Ts, timestep)
     nsamp = int(round(duration / law.s.Ts))
     peak = {"abs_a1": np.abs(a0), "abs_w2": np.zeros(n), "abs_i": np.zeros(n), "abs_v": np.zeros(n)}
     fell = np.zeros(n, bool)
@@ -996,11 +1002,11 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
             state = st[:, -1, :].copy()
             # MuJoCo resets a diverged simulation to t = 0 and the upright qpos0, which would read as a
             # recovery: the state's clock (column 0) must have advanced by every step of the sample
-            lag = np.abs(state[:, 0] - (k + 1) * every * timestep)
-            if not np.all(lag < 0.5 * timestep) or not np.all(np.isfinite(state)):
-                bad = int(np.flatnonzero(~(lag < 0.5 * timestep))[0]) if not np.all(lag < 0.5 * timestep) else -1
-                raise NonFiniteStateError(SYSTEM, (k + 1) * law.s.Ts, f"balance_batch simulation {bad} "
-                                          "(MuJoCo reset its diverged state)")
+            bad = ~(np.abs(state[:, 0] - (k + 1) * every * timestep) < 0.5 * timestep) | \
+                ~np.all(np.isfinite(state), axis=1)
+            if bad.any():
+                raise NonFiniteStateError(SYSTEM, (k + 1) * law.s.Ts, f"balance_batch simulation "
+                                          f"{int(np.flatnonzero(bad)[0])} (MuJoCo reset its diverged state)")
             acc = sd[:, -1, sadr]
             a1 = st[:, :, col["a1"]]
             peak["abs_a1"] = np.maximum(peak["abs_a1"], np.abs(a1).max(axis=1))
@@ -1265,7 +1271,7 @@ class SweepAdapter:
     OPTIONS = {"volts": float("nan"), "duration": FEAS_DURATION, "accuracy": 0.5, "fine": 0.05}
     # (lo, hi, "open" = (lo, hi]) as `mjarm run pogo` takes them; the bisections need positive widths
     OPTION_RANGES = {"volts": (0.0, VOLTS_MAX, "open"), "duration": (0.0, DURATION_MAX_S, "open"),
-                     "accuracy": (0.0, 10.0, "open"), "fine": (0.0, 10.0, "open")}
+                     "accuracy": (0.0, 90.0, "open"), "fine": (0.0, 90.0, "open")}   # 90°: A2's b = 90
 
     def base(self, params: str, sets: dict) -> ParamSet:
         p = param_set(params)
