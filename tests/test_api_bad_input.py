@@ -181,3 +181,9 @@ def test_a_sweep_design_is_checked_when_made(make, name):
     from mjarm import sweep
     with pytest.raises(ParameterError, match=name):
         make(sweep)
+
+
+def test_balance_batch_refuses_a_timestep_that_does_not_divide_ts():
+    """It used to run a 9.9 ms sample period at timestep 3e-4 (Ts = 10 ms) and report recovered."""
+    with pytest.raises(ParameterError, match="timestep"):
+        pogo.balance_batch(pogo.AS_RUN, np.radians([2.0]), 0.0, duration=0.2, timestep=3e-4)
