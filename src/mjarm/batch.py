@@ -506,8 +506,6 @@ class RectangularBatch:
         crit = R.OVERSHOOT_CRITERION_IN
         if search not in ("bisection", "predicted"):
             raise ParameterError("search", search, "'bisection' or 'predicted'")
-        if search == "bisection" and not settle_stop:
-            return self._bisection(lo, hi, tol, duration)
 
         def probe(ids, x):
             ids = np.asarray(ids)
@@ -525,45 +523,6 @@ class RectangularBatch:
             feats = np.array([[1.0, float(np.min(R.critical_load_analytic(p, gravity=self.gravity)))]
                               for p in self.params])
             res = predicted_threshold_search(probe, n, feats, lo=lo, hi=hi, tol=tol, probes=1, pilot=pilot)
-        return _search_result(res, n)
-
-    def _bisection(self, lo, hi, tol, duration) -> dict:
-        R = self.R
-        n = self.nsim
-        crit = R.OVERSHOOT_CRITERION_IN
-        failed: dict[int, str] = {}
-        lo_a, hi_a = np.full(n, float(lo)), np.full(n, float(hi))
-        nev = np.ones(n, np.int64)       # the check at hi counts (as rectangular.critical_load counts it)
-        self.set_loads(hi_a)
-        first = self.run_moves(duration=duration, stop_overshoot=crit)
-        failed.update(first.failed)
-        ok = np.ones(n, bool)
-        ok[list(failed)] = False
-        over_hi = first.overshoot.max(axis=1) > crit
-        todo = ok & over_hi & (hi_a - lo_a > tol)
-        while todo.any():
-            ids = np.flatnonzero(todo)
-            mid = np.linspace(lo_a[ids], hi_a[ids], 3)[1]        # = np.linspace(lo, hi, probes + 2)[1:-1]
-            self.set_loads(mid, ids)
-            mv = self.run_moves(duration=duration, ids=ids, stop_overshoot=crit)
-            for i in mv.failed:
-                failed.setdefault(i, mv.failed[i])
-            nev[ids] += 1
-            o = mv.overshoot[ids].max(axis=1) > crit
-            hi_a[ids] = np.where(o, mid, hi_a[ids])
-            lo_a[ids] = np.where(o, lo_a[ids], mid)
-            ok[list(failed)] = False
-            todo = ok & over_hi & (hi_a - lo_a > tol)
-        lo_a[ok & ~over_hi] = hi_a[ok & ~over_hi]      # no overshoot up to hi: threshold_search's (hi, hi)
-        for i in failed:
-            lo_a[i] = hi_a[i] = np.nan
-
-        def probe(ids, x):
-            self.set_loads(x, ids)
-            mv = self.run_moves(duration=duration, ids=ids, stop_overshoot=crit)
-            return mv.overshoot[ids].max(axis=1) > crit, mv.failed
-        res = check_lower_end(probe, {"lo": lo_a, "hi": hi_a, "fails_at_hi": ok & over_hi, "evaluations": nev,
-                                      "failed": failed}, float(lo))
         return _search_result(res, n)
 
 
