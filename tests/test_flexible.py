@@ -238,16 +238,47 @@ def test_tip_body_offset_frequencies_and_deflection_match_finite_elements(M, J, 
     assert eb.static_tip_deflection(EI, rhoA, L, M, g, e=e) == pytest.approx(delta_fe, rel=1e-9)
 
 
+def _hermite_cantilever_frequencies(EI, rhoA, L, tip_mass_matrix, n_el=40, n=3):
+    """First ``n`` frequencies [rad/s] of a clamped beam of ``n_el`` Hermite-cubic elements (consistent
+    mass) with a 2x2 tip mass matrix on the free end's (w, w') — a computation independent of the
+    frequency equation in :mod:`mjarm.reference.flexible_beam`."""
+    from scipy.linalg import eigh
+    h = L / n_el
+    k = EI / h ** 3 * np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                                [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]])
+    m = rhoA * h / 420 * np.array([[156, 22 * h, 54, -13 * h], [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+                                   [54, 13 * h, 156, -22 * h], [-13 * h, -3 * h * h, -22 * h, 4 * h * h]])
+    nd = 2 * (n_el + 1)
+    K, M = np.zeros((nd, nd)), np.zeros((nd, nd))
+    for el in range(n_el):
+        K[2 * el:2 * el + 4, 2 * el:2 * el + 4] += k
+        M[2 * el:2 * el + 4, 2 * el:2 * el + 4] += m
+    M[-2:, -2:] += tip_mass_matrix
+    return np.sqrt(eigh(K[2:, 2:], M[2:, 2:], eigvals_only=True, subset_by_index=[0, n - 1]))
+
+
+FE_FREQ_RTOL = 1e-5    # 40 Hermite elements against the frequency equation (measured 6e-7 on f3)
+FE_DROP_ATOL = 1e-5    # the offset's relative frequency drop, the two computations (measured 1e-8)
+
+
 def test_the_offset_matters_at_the_issues_tolerance():
     """Neglecting the payload plate's 7.9 mm offset moves f₂ and f₃ of the 2.115 kg arm by more than 1 % (the
-    acceptance tolerance), so the model carries it (E002-09): with the offset f₁, f₂, f₃ fall 0.74 %, 1.30 %,
-    1.16 % (the frequency equation with and without e; bands ±0.02 % around those)."""
+    acceptance tolerance), so the model carries it (E002-09).  Same tip-inertia M·e² + J_c either way; the
+    offset adds the coupling M·e between the tip's deflection and slope.  The drops (0.74 %, 1.30 %, 1.16 %)
+    from the frequency equation are checked against a Hermite finite-element beam built here."""
     beam = fx.Beam.from_params()
-    old = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, 2.115, fx.tip_inertia(2.115), 3)
-    new = fx.euler_bernoulli_frequencies(2.115, 3)
+    load, e = 2.115, fx.payload_offset()
+    j_tip = fx.tip_inertia(load)
+    old = eb.clamped_tip_mass_frequencies(beam.EI, beam.rhoA, beam.L, load, j_tip, 3)
+    new = fx.euler_bernoulli_frequencies(load, 3)
+    fe_old = _hermite_cantilever_frequencies(beam.EI, beam.rhoA, beam.L, np.array([[load, 0.0], [0.0, j_tip]]))
+    fe_new = _hermite_cantilever_frequencies(beam.EI, beam.rhoA, beam.L,
+                                             np.array([[load, load * e], [load * e, j_tip]]))
+    np.testing.assert_allclose(fe_old, old, rtol=FE_FREQ_RTOL)
+    np.testing.assert_allclose(fe_new, new, rtol=FE_FREQ_RTOL)
     drop = 1 - np.asarray(new) / np.asarray(old)
-    np.testing.assert_allclose(drop, [0.0074, 0.0130, 0.0116], atol=2e-4)
-    assert drop[1] > 0.01 and drop[2] > 0.01
+    np.testing.assert_allclose(drop, 1 - fe_new / fe_old, atol=FE_DROP_ATOL)
+    assert drop[0] > 0 and drop[1] > 0.01 and drop[2] > 0.01
     assert fx.payload_offset() == pytest.approx(5 / 16 * 0.0254, abs=2e-6)   # half the 5/8 in plate
 
 
