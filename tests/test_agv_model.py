@@ -51,7 +51,7 @@ def test_parameters_read_back_from_the_compiled_model():
         assert a.gainprm[0] == pytest.approx(D["Ra"], rel=1e-12)          # resistance
         assert a.gainprm[1] == pytest.approx(PS.si("Km"), rel=1e-12)      # K = sqrt(Kt Ke) = Kw
         assert a.dynprm[0] == pytest.approx(PS.si("tau_arm"), rel=1e-9)   # L/R = tau_arm (eq 7.19)
-        assert model.actuator_armature[a.id] == pytest.approx(JGB_JM := PS.si("JGB") + PS.si("JM"), rel=1e-12)
+        assert model.actuator_armature[a.id] == pytest.approx(PS.si("JGB") + PS.si("JM"), rel=1e-12)
         beta = PS.si("beta_L" if side == "left" else "beta_R")
         assert float(np.ravel(model.actuator_damping[a.id])[0]) == pytest.approx(beta, rel=1e-12)
         assert model.dof_frictionloss[model.joint(f"wheel_{side}").dofadr[0]] == pytest.approx(n * 0.207, rel=1e-12)

@@ -187,3 +187,108 @@ def test_balance_batch_refuses_a_timestep_that_does_not_divide_ts():
     """It used to run a 9.9 ms sample period at timestep 3e-4 (Ts = 10 ms) and report recovered."""
     with pytest.raises(ParameterError, match="timestep"):
         pogo.balance_batch(pogo.AS_RUN, np.radians([2.0]), 0.0, duration=0.2, timestep=3e-4)
+
+
+# ---------------------------------------------------------------------------------------------
+# Session 8: the findings stop 15 left alone
+# ---------------------------------------------------------------------------------------------
+def test_drives_refuse_unknown_actuators_and_non_positive_constants():
+    """An unknown actuator name is a ParameterError listing the model's actuators (was a KeyError); a
+    voltage scale of 0 made the reported current infinite; a zero resistance a NaN feed-forward gain."""
+    from mjarm.actuators import DCMotorDrive, TorqueCommandMotorDrive
+    from mjarm.controllers.curve_following import JointEncoders
+    model = R.build(R.AS_RUN).model
+    with pytest.raises(ParameterError, match=r"actuator names.*x_motor"):
+        DCMotorDrive(model, ["nope"])
+    with pytest.raises(ParameterError, match=r"actuator names.*x_motor"):
+        JointEncoders(model, ["x_motor", "nope"])
+    for scale in (0.0, -1.0, float("nan")):
+        with pytest.raises(ParameterError, match="voltage_scale"):
+            DCMotorDrive(model, R.ACTUATORS, scale)
+    good = dict(kt=1.0, ke=1.0, resistance=1.0, inductance=1e-3, bm=0.0, vsat=10.0)
+    for name in ("kt", "ke", "resistance", "inductance", "vsat"):
+        with pytest.raises(ParameterError, match=name):
+            TorqueCommandMotorDrive(model, R.ACTUATORS, **{**good, name: 0.0})
+    with pytest.raises(ParameterError, match="bm"):
+        TorqueCommandMotorDrive(model, R.ACTUATORS, **{**good, "bm": -1.0})
+
+
+def test_the_suite_refuses_a_bad_action_with_the_spec_shape():
+    """A NaN / wrong-length / non-numeric action used to surface as dm_control's PhysicsError or a
+    numpy broadcast error; an action beyond a bounded spec is not an error (the amplifier saturates)."""
+    from mjarm import suite
+    env = suite.load("pogo", suite.TASKS_BY_DOMAIN["pogo"][0])
+    env.reset()
+    for bad in (np.array([np.nan]), np.zeros(2), "abc", np.array([np.inf])):
+        with pytest.raises(ParameterError, match=r"action=.*1 finite number"):
+            env.step(bad)
+    env.reset()
+    ts = env.step(np.array([1e6]))          # saturates at the spec's bound, as the hardware does
+    assert np.all(np.isfinite(ts.observation["current"]))
+
+
+@pytest.mark.parametrize("kw, name", [({"omega": 0.0, "zeta": 0.1}, "omega"), ({"omega": 10.0, "zeta": 1.0}, "zeta"),
+                                      ({"omega": float("nan"), "zeta": 0.0}, "omega"),
+                                      ({"omega": 10.0, "zeta": -0.1}, "zeta")])
+def test_zv_shaper_refuses_a_zero_frequency_and_an_overdamped_mode(kw, name):
+    with pytest.raises(ParameterError, match=name):
+        fx.zv_shaper(**kw)
+
+
+@pytest.mark.parametrize("kw, name", [({"margin": -1.0}, "margin"), ({"margin": 0.0}, "margin"),
+                                      ({"candidates": 0}, "candidates"), ({"q0": (0.0, float("nan"), 0.0)}, "q0"),
+                                      ({"q0": (0.0, 0.0)}, "q0"), ({"load": -0.1}, "load")])
+def test_choose_delay3_refuses_a_margin_or_start_pose_it_cannot_use(kw, name):
+    """A margin ≤ 0 gave d_min ≤ 0, a delay that cannot remove the reverse motion, reported feasible."""
+    from mjarm.systems import revolute as V
+    with pytest.raises(ParameterError, match=name):
+        V.choose_delay3(V.PUBLISHED, refine=False, **kw)
+
+
+def test_references_refuse_a_negative_duration_load_or_gain():
+    """batch_rk4 / batch_swing with duration -1 returned the start angle as if a run had happened; the
+    ERLS model took a negative payload; simulate_thesis(kv=nan) failed with 'math domain error'."""
+    from mjarm.reference import flexible_erls as erls
+    from mjarm.reference import pogo as ref
+    kw = dict(Ipa=1.0, mpgl=1.0, Imc=1.0, kt=1.0, R=1.0, L=1.0, volts=1.0)
+    for fn in (ref.batch_rk4, ref.batch_swing):
+        with pytest.raises(ValueError, match="duration=-1"):
+            fn([0.1], duration=-1.0, **kw)
+        with pytest.raises(ValueError, match="a1_0"):
+            fn([float("nan")], duration=0.01, **kw)
+    with pytest.raises(ValueError, match="load_kg=-1"):
+        erls.ErlsModel(-1.0)
+    with pytest.raises(ValueError, match="zeta"):
+        erls.ErlsModel(0.0, zeta=-0.1)
+    with pytest.raises(ValueError, match="kv=nan"):
+        fx.thesis_run(0.0, float("nan"), 16.0)
+    with pytest.raises(ValueError, match="saturation_mA"):
+        fx.thesis_run(0.0, 8.0, 16.0, saturation=0.0)
+
+
+def test_a_cases_design_refuses_the_fields_it_would_ignore():
+    from mjarm.sweep import Design, Factor
+    f = (Factor("Kt", 0.0, 0.0),)
+    for kw in ({"n": 3}, {"seed": 1}):
+        with pytest.raises(ParameterError, match="design='cases'"):
+            Design("cases", f, cases=((1.0,),), **kw)
+    with pytest.raises(ParameterError, match="cases=0"):
+        Design("cases", f, cases=())
+    with pytest.raises(ParameterError, match="design='cases'"):
+        Design("cases", (Factor("Kt", 0.0, 1.0, n=3),), cases=((1.0,),))
+
+
+def test_pickplace_metrics_of_a_run_shorter_than_a_second():
+    """The peak torque after 1 s is NaN for a run that ends before 1 s (was numpy's zero-size error)."""
+    rn = pp.run("pd", cycles=0.1)
+    m = pp.metrics(rn)
+    assert rn.t[-1] < 1.0 and all(math.isnan(x) for x in m["peak_torque_after_1s_Nm"])
+    assert all(x > 0 for x in m["peak_torque_Nm"])
+
+
+def test_pogo_voltage_parameters_share_the_runs_bound():
+    """--set V_feas=80 used to be accepted (parameter bound 100 V) although a run or map takes ≤ VOLTS_MAX."""
+    for name in ("Vmax", "Vm", "V_feas"):
+        with pytest.raises(ParameterError, match=name):
+            pogo.AS_RUN.replace(**{name: pogo.VOLTS_MAX + 1.0})
+        assert pogo.AS_RUN.replace(**{name: pogo.VOLTS_MAX}).v(name) == pogo.VOLTS_MAX

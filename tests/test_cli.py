@@ -146,17 +146,48 @@ def test_gain_and_gear_errors_name_the_option(capsys):
     assert "--gear n_theta=" in _err(capsys)
 
 
+def _exit_code(argv) -> int:
+    """``main(argv)``'s exit code, whether it returns it or argparse raises SystemExit."""
+    try:
+        return main(argv)
+    except SystemExit as e:
+        return e.code
+
+
 @pytest.mark.parametrize("argv, option, kind", [
-    (["run", "rectangular", "--load", "abc"], "--load", "a number"),
     (["bench", "--steps", "1e3"], "--steps", "a whole number"),
     (["sweep", "rectangular", "--monte-carlo", "abc"], "--monte-carlo", "a whole number"),
 ])
 def test_a_value_that_is_not_a_number_is_named_in_the_packages_form(argv, option, kind, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    assert e.value.code == 2
+    assert _exit_code(argv) == 2
     err = _err(capsys)
     assert f"invalid parameter {option}=" in err and f"allowed {kind}" in err
+
+
+@pytest.mark.parametrize("argv, option, allowed", [
+    (["run", "rectangular", "--load", "abc"], "--load", "[0.0, 100.0]"),
+    (["run", "rectangular", "--duration", "x"], "--duration", "[0.0001, 10.0]"),
+    (["critical-load", "rectangular", "--max-load", "q"], "--max-load", "(0.0, 100.0]"),
+    (["run", "revolute", "--load", "abc"], "--load", "[0.0, 10.0]"),
+    (["run", "revolute", "--delay3", "q"], "--delay3", "[0.0, 5.0]"),
+    (["run", "revolute", "--duration", "x"], "--duration", "[0.001, 20.0]"),
+    (["critical-load", "revolute", "--max-load", "q"], "--max-load", "(0.0, 10.0]"),
+    (["run", "flexible", "--load", "x"], "--load", "[0.0, 20.0]"),
+    (["run", "flexible", "--target", "x"], "--target", "[-3.0, 3.0]"),
+    (["run", "flexible", "--damping", "x"], "--damping", "[0.0, 5.0]"),
+    (["run", "flexible", "--duration", "x"], "--duration", "(0.0, 60.0]"),
+    (["run", "pogo", "--angle", "x"], "--angle", "[-180.0, 180.0]"),
+    (["run", "pogo", "--gear", "g"], "--gear", "(0.0, 100.0]"),
+    (["run", "pogo", "--wheel-mass", "w"], "--wheel-mass", "(0.0, 5.0]"),
+    (["run", "pogo", "--voltage", "v"], "--voltage", "[0.0, 48.0]"),
+    (["run", "pogo", "--duration", "d"], "--duration", "(0.0, 120.0]"),
+])
+def test_a_non_number_gets_the_options_range(argv, option, allowed, capsys):
+    """A value that is not a number is refused with the option's allowed range (the same check as a
+    number out of range), not only "a number"."""
+    assert _exit_code(argv) == 2
+    err = _err(capsys)
+    assert f"invalid parameter {option}=" in err and f"allowed a finite number in {allowed}" in err
 
 
 def test_reproduce_through_the_cli_runs_one_experiment(tmp_path, capsys):

@@ -4,7 +4,6 @@ Every folder in models/ has the robot XML, a scene.xml and a README.md; the scen
 body, joint, geom, site, actuator, camera and sensor is named; there is a camera for renders and a
 `home` keyframe; stepping 0.5 s under random controls raises no MuJoCo warning and is deterministic.
 """
-from pathlib import Path
 
 import mujoco
 import numpy as np

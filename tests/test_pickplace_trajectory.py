@@ -2,7 +2,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from mjarm.reference import pickplace as ref
 from mjarm.systems import pickplace as pp

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mjarm.batch import RectangularBatch, grid_search, ksection_search, predicted_threshold_search, search_grid
+from mjarm.batch import RectangularBatch, grid_search, ksection_search, search_grid
 from mjarm.errors import ParameterError
 from mjarm.moves import lower_end_message, threshold_search
 from mjarm.systems import rectangular as R

@@ -26,6 +26,32 @@ import math
 import mujoco
 import numpy as np
 
+from .errors import ParameterError
+
+
+def actuator_ids(model: mujoco.MjModel, names) -> np.ndarray:
+    """The ids of the named actuators, or :class:`ParameterError` naming the missing ones and the
+    model's actuators (an unknown name is a bad input, not a ``KeyError``)."""
+    names = list(names)
+    ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, str(n)) for n in names], int)
+    if np.any(ids < 0) or not names:
+        known = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)]
+        missing = [n for n, i in zip(names, ids) if i < 0]
+        raise ParameterError("actuator names", missing if names else names,
+                             f"one or more of this model's actuators {known}")
+    return ids
+
+
+def _positive(name: str, x, shape) -> np.ndarray:
+    """``x`` broadcast to ``shape``, or :class:`ParameterError` unless every entry is finite and > 0."""
+    try:
+        a = np.broadcast_to(np.asarray(x, float), shape).copy()
+    except (TypeError, ValueError):
+        raise ParameterError(name, x, f"finite numbers > 0, one or {shape[0]}") from None
+    if not np.all(np.isfinite(a) & (a > 0)):
+        raise ParameterError(name, x, "finite numbers > 0")
+    return a
+
 
 def dcmotor_voltage_scale(kt_si: float, ke_si: float) -> float:
     """s = sqrt(Kt/Ke): terminal-voltage scale that makes dcmotor (K = sqrt(Kt·Ke)) exact."""
@@ -43,12 +69,11 @@ class DCMotorDrive:
 
     def __init__(self, model: mujoco.MjModel, names, voltage_scale=1.0):
         self.names = list(names)
-        self.ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in self.names])
-        if np.any(self.ids < 0):
-            missing = [n for n, i in zip(self.names, self.ids) if i < 0]
-            raise KeyError(f"no actuator named {missing}")
+        self.ids = actuator_ids(model, self.names)
         self.act_adr = model.actuator_actadr[self.ids].copy()
-        self.scale = np.broadcast_to(np.asarray(voltage_scale, float), self.ids.shape).copy()
+        if np.any(self.act_adr < 0):
+            raise ParameterError("actuator names", self.names, "dcmotor actuators (with a current state)")
+        self.scale = _positive("voltage_scale", voltage_scale, self.ids.shape)
         self.inv_scale = 1.0 / self.scale
         self._contiguous = bool(np.all(np.diff(self.ids) == 1))
         self._lo = int(self.ids[0]) if len(self.ids) else 0
@@ -73,9 +98,7 @@ class TorqueDrive:
 
     def __init__(self, model: mujoco.MjModel, names):
         self.names = list(names)
-        self.ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in self.names])
-        if np.any(self.ids < 0):
-            raise KeyError(f"no actuator named {[n for n, i in zip(self.names, self.ids) if i < 0]}")
+        self.ids = actuator_ids(model, self.names)
 
     def apply(self, data: mujoco.MjData, u: np.ndarray) -> None:
         data.ctrl[self.ids] = u
@@ -109,8 +132,12 @@ class TorqueCommandMotorDrive:
 
     def __init__(self, model: mujoco.MjModel, names, *, kt, ke, resistance, inductance, bm, vsat):
         shape = (len(list(names)),)
-        f = lambda x: np.broadcast_to(np.asarray(x, float), shape).copy()  # noqa: E731
-        self.kt, self.ke, self.r, self.l, self.bm, self.vsat = (f(x) for x in (kt, ke, resistance, inductance, bm, vsat))
+        self.kt, self.ke, self.r, self.l, self.vsat = (
+            _positive(n, x, shape) for n, x in (("kt", kt), ("ke", ke), ("resistance", resistance),
+                                                ("inductance", inductance), ("vsat", vsat)))
+        self.bm = np.broadcast_to(np.asarray(bm, float), shape).copy()
+        if not np.all(np.isfinite(self.bm) & (self.bm >= 0)):
+            raise ParameterError("bm", bm, "finite numbers >= 0")
         self.motor = DCMotorDrive(model, names, np.sqrt(self.kt / self.ke))
         self.names, self.ids = self.motor.names, self.motor.ids
         self.gear = model.actuator_gear[self.ids, 0].copy()

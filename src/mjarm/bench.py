@@ -24,7 +24,6 @@ import time
 from collections.abc import Callable
 
 import mujoco
-import numpy as np
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -107,6 +107,9 @@ class Design:
             if self.cases or any(f.n for f in self.factors):
                 raise ParameterError("design", "monte_carlo", "no cases and no factor levels (samples are uniform)")
         else:
+            check_count("cases", len(self.cases), what="cases")
+            if self.n or self.seed or any(f.n for f in self.factors):
+                raise ParameterError("design", "cases", "no n, seed or factor levels (the runs are the cases given)")
             for c in self.cases:
                 if len(c) != len(self.factors) or not all(math.isfinite(float(x)) for x in c):
                     raise ParameterError("case", c, f"{len(self.factors)} finite values, one per factor")

@@ -24,6 +24,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ..actuators import actuator_ids
 from ..errors import ParameterError, check_finite_number
 
 
@@ -36,9 +37,7 @@ class JointEncoders:
     """
 
     def __init__(self, model: mujoco.MjModel, actuator_names):
-        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in actuator_names]
-        if min(ids) < 0:
-            raise KeyError(f"unknown actuator in {list(actuator_names)}")
+        ids = actuator_ids(model, actuator_names)
         jnt = model.actuator_trnid[ids, 0]
         self.qadr = model.jnt_qposadr[jnt].copy()
         self.dadr = model.jnt_dofadr[jnt].copy()

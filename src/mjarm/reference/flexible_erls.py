@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 
 import numpy as np
 
@@ -205,6 +206,10 @@ class ErlsModel:
         self._cor_load = 1.0 if load_coriolis == "program" else -1.0   # sign of 2·M_L·V·V̇·θ̇ in Fq
         self.shape = shape or ShapeFunction()
         self.load = float(load_kg)
+        if not (math.isfinite(self.load) and self.load >= 0.0):
+            raise ValueError(f"ErlsModel: load_kg={load_kg!r}; allowed a finite mass >= 0 [kg]")
+        if not (math.isfinite(zeta) and zeta >= 0.0):
+            raise ValueError(f"ErlsModel: zeta={zeta!r}; allowed a finite damping ratio >= 0")
         L = c.L
         ps = self.shape.psi
         if quadrature == "dqg4":
@@ -382,6 +387,14 @@ def simulate_thesis(model: ErlsModel, *, target: float = 1.0, kv: float = 2.0, k
         raise ValueError(f"simulate_thesis: input={input!r}; allowed 'step' or 'planned'")
     if on_diverge not in ("raise", "truncate"):
         raise ValueError(f"simulate_thesis: on_diverge={on_diverge!r}; allowed 'raise' or 'truncate'")
+    for name, val in (("target", target), ("kv", kv), ("kp", kp), ("initial_current", initial_current),
+                      ("V0", 0.0 if V0 is None else V0),
+                      ("initial_torque", 0.0 if initial_torque is None else initial_torque)):
+        if not (isinstance(val, numbers.Real) and not isinstance(val, bool) and math.isfinite(val)):
+            raise ValueError(f"simulate_thesis: {name}={val!r}; allowed a finite number")
+    if saturation_mA is not None and not (isinstance(saturation_mA, numbers.Real) and math.isfinite(saturation_mA)
+                                          and saturation_mA > 0):
+        raise ValueError(f"simulate_thesis: saturation_mA={saturation_mA!r}; allowed None or a finite current > 0 [mA]")
     c = model.c
     h = c.DELT if dt is None else dt
     if not (math.isfinite(duration) and duration > 0 and math.isfinite(h) and 0 < h <= duration):

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -184,6 +185,16 @@ def linear_model(c: Constants, *, about: str = "upright", with_current: bool = T
 # Vectorised fixed-step integration of the report's equations over a batch of configurations
 # ---------------------------------------------------------------------------------------------
 
+def _check_batch(fn: str, a1_0, volts, duration, h) -> np.ndarray:
+    """``a1_0`` as a float array, or ValueError naming the bad argument (0 < h <= duration, finite)."""
+    if not (math.isfinite(h) and math.isfinite(duration) and 0.0 < h <= duration):
+        raise ValueError(f"{fn}: duration={duration!r}, h={h!r}; allowed 0 < h <= duration, finite")
+    a1_0 = np.asarray(a1_0, float)
+    if not np.all(np.isfinite(a1_0)) or not np.all(np.isfinite(volts)):
+        raise ValueError(f"{fn}: a1_0={a1_0!r}, volts={volts!r}; allowed finite numbers")
+    return a1_0
+
+
 def batch_rk4(a1_0, *, Ipa, mpgl, Imc, kt, R, L, volts, duration, h=5e-4, stop_below=0.0, stop_above=None):
     """Classic RK4 of the report's equations for arrays of configurations (all shape (n,)).
 
@@ -192,7 +203,7 @@ def batch_rk4(a1_0, *, Ipa, mpgl, Imc, kt, R, L, volts, duration, h=5e-4, stop_b
     ``y = min(rod.signals.values(:,1))``); a run stops counting once α1 ≤ ``stop_below``
     (reached upright) or, if given, ≥ ``stop_above`` (fell).
     """
-    a1_0 = np.asarray(a1_0, float)
+    a1_0 = _check_batch("batch_rk4", a1_0, volts, duration, h)
     x = np.zeros((5,) + a1_0.shape)
     x[0] = a1_0
     ymin = a1_0.copy()
@@ -274,7 +285,9 @@ def batch_swing(a1_0, *, Ipa, mpgl, Imc, kt, R, L, duration, h=1e-3, record_ever
 
     Used for the free-swing frequency over the whole appendix grid (one column per configuration).
     """
-    a1_0 = np.asarray(a1_0, float)
+    a1_0 = _check_batch("batch_swing", a1_0, volts, duration, h)
+    if isinstance(record_every, bool) or not isinstance(record_every, numbers.Integral) or record_every < 1:
+        raise ValueError(f"batch_swing: record_every={record_every!r}; allowed a whole number >= 1")
     x = np.zeros((5,) + a1_0.shape)
     x[0] = a1_0
 

@@ -98,7 +98,7 @@ class StepTask(_common.Task):
         return _common.bounded_action_spec(self._actuators, -physics.vsat, physics.vsat)
 
     def before_step(self, action, physics: ArmPhysics):
-        physics.set_terminal_voltage(action)
+        physics.set_terminal_voltage(self.checked_action(action, len(self._actuators)))
 
     def after_step(self, physics: ArmPhysics):
         self._err = self.error(physics)            # shared by the reward and the termination

@@ -69,6 +69,22 @@ class Task(base.Task):
     """Task base.  Observation specs are inferred by ``control.Environment`` from the observation (named,
     float64 arrays), as in dm_control's suite, so ``flat_observation=True`` keeps working."""
 
+    @staticmethod
+    def checked_action(action, n: int) -> np.ndarray:
+        """``action`` as a float array of shape (n,), or :class:`ParameterError`: n finite numbers.
+
+        A bounded action beyond its spec is not an error (the amplifier or valve saturates, as the
+        hardware does); a wrong length, a non-number or a NaN / inf is.
+        """
+        allowed = f"{n} finite number{'s' if n > 1 else ''} (the action spec's shape ({n},))"
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError("action", action, allowed) from None
+        if a.size != n or a.ndim > 1 or not np.all(np.isfinite(a)):
+            raise ParameterError("action", action, allowed)
+        return a.reshape(n)
+
 
 def bounded_action_spec(names, lo, hi) -> specs.BoundedArray:
     """Action spec of the physical inputs: one entry per actuator, named like dm_control's (tab-joined)."""

@@ -111,7 +111,7 @@ class SpeedStep(_common.Task):
         return specs.Array((2,), np.float64, name="\t".join(agv.MOTORS))     # no voltage limit in the source
 
     def before_step(self, action, physics: Physics):
-        physics.set_terminal_voltage(action)
+        physics.set_terminal_voltage(self.checked_action(action, len(agv.MOTORS)))
 
     def get_observation(self, physics: Physics):
         obs = collections.OrderedDict()

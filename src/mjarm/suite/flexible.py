@@ -170,7 +170,7 @@ class Move(_common.Task):
         return _common.bounded_action_spec(["hub_valve"], -lim, lim)
 
     def before_step(self, action, physics: Physics):
-        physics.set_valve_current(action)
+        physics.set_valve_current(self.checked_action(action, 1))
 
     def after_step(self, physics: Physics):
         self._coords = physics.tip_coordinates()

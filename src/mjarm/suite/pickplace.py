@@ -108,7 +108,7 @@ class Track(_common.Task):
         return specs.Array((3,), np.float64, name="\t".join(pp.ACTUATORS))     # unbounded: no limit in the source
 
     def before_step(self, action, physics: Physics):
-        physics.set_joint_torque(action)
+        physics.set_joint_torque(self.checked_action(action, len(pp.ACTUATORS)))
 
     def get_observation(self, physics: Physics):
         q_d, qd_d, qdd_d = physics.desired()

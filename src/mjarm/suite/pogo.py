@@ -154,7 +154,7 @@ class Balance(_common.Task):
         return _common.bounded_action_spec(["motor"], -physics.vmax, physics.vmax)
 
     def before_step(self, action, physics: Physics):
-        physics.set_terminal_voltage(action)
+        physics.set_terminal_voltage(self.checked_action(action, 1))
 
     def get_observation(self, physics: Physics):
         obs = collections.OrderedDict()

@@ -41,6 +41,8 @@ SYSTEM = "flexible"
 SOURCE = "seed 002 (single-link flexible manipulator, ERLS model, electrohydraulic actuator)"
 S = "seed 002"
 LOADS = (0.0, 2.115, 4.233)
+LOAD_MAX_KG = 20.0      # the largest tip payload any entry point accepts (about 5x the thesis' largest)
+DURATION_MAX_S = 60.0   # the longest simulated time any entry point accepts (12x the program's FINTIM, 5 s)
 GAINS = ((2.0, 1.0), (4.0, 4.0), (8.0, 16.0))   # Table 3 (case 2 row lost in the OCR; Kp = Kv²/4)
 G_PHYS = 9.80665
 
@@ -202,7 +204,7 @@ def build_spec(*, n_segments: int = DEFAULT_N, layout: str = DEFAULT_LAYOUT, loa
     n = check_count("n_segments", n_segments, lo=1, hi=200)      # a float: 2.7 used to build 2
     zeta_struct = check_finite_number("zeta_struct", zeta_struct, lo=0.0, hi=1.0)
     beam = beam or Beam.from_params()
-    load_kg = check_finite_number("load", load_kg, lo=0.0, hi=20.0)
+    load_kg = check_finite_number("load", load_kg, lo=0.0, hi=LOAD_MAX_KG)
     root, pieces = segment_lengths(beam.L, n, layout)
     ell = beam.L / n
     k = beam.EI / ell
@@ -279,7 +281,7 @@ def write_model_files(directory: Path | None = None) -> Path:
 
 def set_payload(spec: mujoco.MjSpec, load_kg: float) -> mujoco.MjSpec:
     """MjSpec edit: payload mass and rotary inertia of the tip body."""
-    load_kg = check_finite_number("load", load_kg, lo=0.0, hi=20.0)
+    load_kg = check_finite_number("load", load_kg, lo=0.0, hi=LOAD_MAX_KG)
     spec.geom("payload").mass = load_kg
     return spec
 
@@ -425,6 +427,8 @@ def zv_shaper(omega: float, zeta: float, *, robust: bool = True) -> tuple[np.nda
     ZVD: amplitudes (1, 2K, K²)/(1 + K)², times 0, π/ω_d, 2π/ω_d, K = exp(−ζπ/sqrt(1−ζ²));
     zero residual vibration and zero sensitivity to the frequency at ω.
     """
+    omega = check_finite_number("omega", omega, lo=0.0, lo_open=True)
+    zeta = check_finite_number("zeta", zeta, lo=0.0, hi=0.999)
     wd = omega * math.sqrt(1 - zeta * zeta)
     K = math.exp(-zeta * math.pi / math.sqrt(1 - zeta * zeta))
     if robust:
@@ -573,10 +577,10 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
     for name, val in other.items():
         if val is not None:
             raise ParameterError(name, val, f"unset with controller={controller!r} (it does not read it)")
-    load_kg = check_finite_number("load_kg", load_kg, lo=0.0, hi=20.0)
+    load_kg = check_finite_number("load_kg", load_kg, lo=0.0, hi=LOAD_MAX_KG)
     target = check_finite_number("target", target, lo=-3.0, hi=3.0)
     if duration is not None:
-        duration = check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=60.0)
+        duration = check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
     if controller == "thesis":
         kv = check_finite_number("kv", 8.0 if kv is None else kv, lo=0.0, lo_open=True, hi=1e3)
         kp = check_finite_number("kp", 16.0 if kp is None else kp, lo=0.0, lo_open=True, hi=1e4)
@@ -1742,12 +1746,12 @@ METRIC_UNITS = {"max_required_torque": "N·m", "max_current": "mA", "max_phi_dot
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--load", type=float, default=0.0, help="tip payload [kg] (thesis: 0, 2.115, 4.233)")
-    p.add_argument("--target", type=float, default=1.0, help="desired tip (total) angle [rad]")
+    p.add_argument("--load", default=0.0, help="tip payload [kg] (thesis: 0, 2.115, 4.233)")
+    p.add_argument("--target", default=1.0, help="desired tip (total) angle [rad]")
     p.add_argument("--gains", type=str, default=None, help="KV,KP of the thesis controller (default 8,16)")
     p.add_argument("--input", choices=("step", "planned"), default=None,
                    help="the thesis controller's command (default step)")
-    p.add_argument("--damping", type=float, default=0.0, help="small-motion damping ratio ζ (thesis model)")
+    p.add_argument("--damping", default=0.0, help="small-motion damping ratio ζ (thesis model)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a Table 1 or App. B program constant (units as printed; see mjarm params flexible), "
                         "e.g. --set PS=2.0e7; the thesis model takes all of them, the physical arm its beam, rotor "
@@ -1756,8 +1760,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=("thesis", "shaped"), default="thesis")
     p.add_argument("--saturate", action="store_true",
                    help="limit the valve current to 15 mA (always on with --controller shaped, designed for it)")
-    p.add_argument("--duration", type=float, default=None)
-    p.add_argument("--exaggerate", type=float, default=None, help="bending exaggeration of the video only (default 1)")
+    p.add_argument("--duration", default=None)
+    p.add_argument("--exaggerate", default=None, help="bending exaggeration of the video only (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plots", default=None, metavar="DIR", help="write the time-history plot here")
     p.add_argument("--video", default=None, metavar="FILE", help="render a physical run to an mp4 (OSMesa)")
@@ -1774,7 +1778,7 @@ def _parse_gains(s: str):
 
 
 def run(args: argparse.Namespace) -> dict:
-    load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=20.0)
+    load = check_finite_number("--load", getattr(args, "load", 0.0), lo=0.0, hi=LOAD_MAX_KG)
     target = check_finite_number("--target", getattr(args, "target", 1.0), lo=-3.0, hi=3.0)
     gains = getattr(args, "gains", None)
     kv, kp = _parse_gains("8,16" if gains is None else gains)
@@ -1796,7 +1800,7 @@ def run(args: argparse.Namespace) -> dict:
     sat = 15.0 if getattr(args, "saturate", False) or controller == "shaped" else None
     duration = getattr(args, "duration", None)
     if duration is not None:
-        duration = check_finite_number("--duration", duration, lo=1e-3, hi=30.0)
+        duration = check_finite_number("--duration", duration, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
     video = getattr(args, "video", None)
     exag_given = getattr(args, "exaggerate", None)
     if video is not None and model != "physical":

@@ -703,13 +703,17 @@ def reference_run(controller: str, law: str = "printed", *, plant: str = "derive
 
 
 def metrics(rn: Run) -> dict:
-    """Convergence times (bands :data:`BAND_POS`, :data:`BAND_VEL`), peak torques, last-cycle RMS errors."""
+    """Convergence times (bands :data:`BAND_POS`, :data:`BAND_VEL`), peak torques, last-cycle RMS errors.
+
+    The "last cycle" is the last 5 s (all of a shorter run); the peak after 1 s is NaN for a run < 1 s.
+    """
     last = rn.t >= rn.t[-1] - 5.0
     out = {"t_conv_pos_s": convergence_time(rn.t, rn.e, BAND_POS),
            "t_conv_vel_s": convergence_time(rn.t, rn.ed, BAND_VEL),
            "t_conv_pos_5cm_s": convergence_time(rn.t, rn.e, 0.05),
            "peak_torque_Nm": np.max(np.abs(rn.tau), axis=0).tolist(),
-           "peak_torque_after_1s_Nm": np.max(np.abs(rn.tau[rn.t >= 1.0]), axis=0).tolist(),
+           "peak_torque_after_1s_Nm": (np.max(np.abs(rn.tau[rn.t >= 1.0]), axis=0) if rn.t[-1] >= 1.0 else
+                                       np.full(rn.tau.shape[1], np.nan)).tolist(),   # NaN: the run is < 1 s
            "rms_pos_err_last_cycle_rad": np.sqrt(np.mean(rn.e[last] ** 2, axis=0)).tolist(),
            "max_pos_err_last_cycle_rad": np.max(np.abs(rn.e[last]), axis=0).tolist()}
     if rn.a_hat is not None:

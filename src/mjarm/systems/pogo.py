@@ -56,6 +56,13 @@ ERRATA = "docs/errata/pogo.md"
 # ----------------------------------------------------------------------------------------------
 # Parameters
 # ----------------------------------------------------------------------------------------------
+#: the largest voltage a parameter (Vmax, Vm, V_feas), a run, a feasibility map or a sweep takes [V]: twice
+#: the 24 V supply (A2 'Vmax = 24'), room for the report's over-voltage what-ifs; and the longest run [s]:
+#: 30× the 4 s closed-loop default, a bound on the record, not physics
+VOLTS_MAX = 48.0
+DURATION_MAX_S = 120.0
+
+
 def _common() -> list:
     A2 = "seed 003, appendix A2"
     return [
@@ -74,8 +81,8 @@ def _common() -> list:
         P("tau", 1.0, "-", 1, "-", A2 + " 'tau = 1' (1 for hoop)", "Imc = τ·mm·Rr²", hi=1.0),
         P("g", 9.807, "m/s²", 1, "m/s²", A2 + " / sec. 2.3 'g = 9.807'", hi=100.0),
         P("rpm_noload", 8790, "rpm", RPM, "rad/s", A2 + " 'Ke = Vmax/(8790*pi/30)'", "no-load speed at Vmax", lo_open=True),
-        P("Vmax", 24.0, "V", 1, "V", A2 + " 'Vmax = 24' ; sec. 2.1 '24V'", "supply / amplifier saturation", lo_open=True, hi=100.0),
-        P("Vm", 12.0, "V", 1, "V", A2 + " 'Vm = 12' (size of input step)", "", hi=100.0),
+        P("Vmax", 24.0, "V", 1, "V", A2 + " 'Vmax = 24' ; sec. 2.1 '24V'", "supply / amplifier saturation", lo_open=True, hi=VOLTS_MAX),
+        P("Vm", 12.0, "V", 1, "V", A2 + " 'Vm = 12' (size of input step)", "", hi=VOLTS_MAX),
         P("Rm", 2.45, "ohm", 1, "ohm", A2 + " 'Rm = 2.45'", "", lo_open=True, hi=100.0),
         P("LmoverRm", 0.01, "s", 1, "s", A2 + " 'LmoverRm = 0.01'", "electrical time constant", lo_open=True, hi=1.0),
         P("acc", 0.1, "-", 1, "-", A2 + " 'acc = 0.1'", "accelerometer at acc·l along the rod", hi=1.0),
@@ -101,7 +108,7 @@ def _make(name, description, *, kappa_lo, kappa_hi, kappa_src, V_feas, V_src, V_
           "nominal design κ = 8 (inside the report's 7-10); CLI --gear", lo=0.5, hi=100.0),
         P("kappa_min", kappa_lo, "-", 1, "-", kappa_src, lo_open=True),
         P("kappa_max", kappa_hi, "-", 1, "-", kappa_src, lo_open=True),
-        P("V_feas", V_feas, "V", 1, "V", V_src, V_note, hi=100.0),
+        P("V_feas", V_feas, "V", 1, "V", V_src, V_note, hi=VOLTS_MAX),
         P("c_rr", 3.0, "-", 1, "-", "seed 003, appendix A2 'Ipa = ... + 3*mm*Rr^2 + 2*mm*l^2'",
           "coefficient of mm·Rr² in Ipa; first principles give ½ for the perpendicular hoops (errata E003-01); "
           "the sec. 2.2 equation image is not in the OCR text, so the text cannot be checked", hi=10.0),
@@ -365,11 +372,6 @@ def _respec(spec, p, *, kappa, mw):
 # ----------------------------------------------------------------------------------------------
 # Feasibility map (sec. 2.4, figs 7-8, appendix A2)
 # ----------------------------------------------------------------------------------------------
-#: the largest voltage a run, a feasibility map or a sweep takes [V]: twice the 24 V supply (A2 'Vmax = 24'),
-#: room for the report's over-voltage what-ifs; and the longest run [s]: 30× the 4 s closed-loop default,
-#: a bound on the record, not physics
-VOLTS_MAX = 48.0
-DURATION_MAX_S = 120.0
 
 
 def steps_per_sample(Ts: float, timestep: float) -> int:
@@ -1151,14 +1153,14 @@ def render_recovery(tr, path, p: ParamSet = AS_RUN, *, label: str = "", time_sca
 # CLI: mjarm run pogo
 # ----------------------------------------------------------------------------------------------
 def add_run_arguments(parser) -> None:
-    parser.add_argument("--angle", type=float, default=5.0, help="initial rod angle from upright [deg]")
-    parser.add_argument("--gear", type=float, default=None, help="gear ratio κ (default 8)")
-    parser.add_argument("--wheel-mass", type=float, default=None, dest="wheel_mass", help="mass of one wheel mw [kg] (default 0.26)")
-    parser.add_argument("--voltage", type=float, default=None,
+    parser.add_argument("--angle", default=5.0, help="initial rod angle from upright [deg]")
+    parser.add_argument("--gear", default=None, help="gear ratio κ (default 8)")
+    parser.add_argument("--wheel-mass", default=None, dest="wheel_mass", help="mass of one wheel mw [kg] (default 0.26)")
+    parser.add_argument("--voltage", default=None,
                         help="open loop (--controller none): constant terminal voltage toward upright [V] (default 24); "
                              "closed loop: amplifier saturation [V]")
     parser.add_argument("--controller", default="none", help="none | bangbang | lqr")
-    parser.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 2 open loop, 4 closed)")
+    parser.add_argument("--duration", default=None, help="simulated time [s] (default 2 open loop, 4 closed)")
     parser.add_argument("--ideal-sensors", action="store_true", help="closed loop with true states (no sensor models)")
     parser.add_argument("--params", default="as-run", help="as-run (appendix A2, default) | published (text)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",

@@ -38,6 +38,7 @@ ACTUATORS = tuple(f"{a}_motor" for a in AXES)
 MASS = U.OZS2_PER_IN_KG
 CRITICAL_LOAD_HI = 2.0   # oz·s²/in: the bisection's upper end (2.4× the thesis' 0.83; the text's parameters need 4)
 LOAD_MAX = 100.0  # oz·s²/in: the largest payload any entry point accepts (0.83 is the critical load)
+DURATION_RANGE_S = (1e-4, 10.0)  # simulated time any entry point accepts: two DELT steps to 100× a move
 INERTIA = U.OZINS2_KGM2
 
 # ----------------------------------------------------------------------------------------------
@@ -225,7 +226,7 @@ def run(p: ParamSet = AS_RUN, *, load: float = 0.0, gravity: bool = False, durat
         timestep: physics step [s] (default :data:`MUJOCO_TIMESTEP`); must divide T.
         record_every: record every k-th step (default: every 50 µs).
     """
-    duration = check_finite_number("duration", duration, lo=1e-4, hi=10.0)
+    duration = check_finite_number("duration", duration, lo=DURATION_RANGE_S[0], hi=DURATION_RANGE_S[1])
     h = check_finite_number("timestep", timestep, lo=1e-7, hi=p.v("T"))
     ratio = p.v("T") / h
     if abs(ratio - round(ratio)) > 1e-6:
@@ -291,7 +292,7 @@ def reference_run(p: ParamSet = AS_RUN, *, load: float = 0.0, gravity: bool = Fa
     """The same move by the independent DSL replay (RK4 at DELT, SAMPLE at T), thesis units."""
     from ..reference.curve_following_dsl import DSLAxes, DSLController, simulate as dsl_simulate
     load = check_finite_number("load", load, lo=0.0, hi=LOAD_MAX)
-    duration = check_finite_number("duration", duration, lo=1e-4, hi=10.0)
+    duration = check_finite_number("duration", duration, lo=DURATION_RANGE_S[0], hi=DURATION_RANGE_S[1])
     if velocity not in ("measured", "estimator"):       # CurveFollower's choices (it checks its own)
         raise ParameterError("velocity", velocity, "'measured' or 'estimator'")
     r = p.v("r")
@@ -384,7 +385,7 @@ def critical_load(p: ParamSet = AS_RUN, *, gravity: bool = False, targets_in=Non
     if engine not in ("mujoco", "reference"):
         raise ParameterError("engine", engine, "'mujoco' or 'reference'")
     check_count("probes", probes, what="probes per round")
-    duration = check_finite_number("duration", duration, lo=1e-4, hi=10.0)
+    duration = check_finite_number("duration", duration, lo=DURATION_RANGE_S[0], hi=DURATION_RANGE_S[1])
     fn = _overshoots if engine == "mujoco" else _overshoots_reference
     t0 = time.perf_counter()
     pool = ProcessPoolExecutor(probes) if probes > 1 else None
@@ -466,7 +467,7 @@ def plot_move(mv: Move, out_dir: Path, stem: str, title: str, *, ref: Move | Non
 # ----------------------------------------------------------------------------------------------
 def _add_common(parser, *, with_load: bool = True) -> None:
     if with_load:  # critical-load searches the load: no --load there
-        parser.add_argument("--load", type=float, default=0.0, help="payload [oz·s²/in] (thesis 'LOAD')")
+        parser.add_argument("--load", default=0.0, help="payload [oz·s²/in] (thesis 'LOAD')")
     parser.add_argument("--gravity", action="store_true", help="include gravity on the z axis (App. E)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable")
@@ -477,7 +478,7 @@ def _add_common(parser, *, with_load: bool = True) -> None:
 
 def add_run_arguments(parser) -> None:
     _add_common(parser)
-    parser.add_argument("--duration", type=float, default=0.08, help="simulated time [s]")
+    parser.add_argument("--duration", default=0.08, help="simulated time [s]")
     parser.add_argument("--velocity", default="measured", help="measured | estimator (eqs. 4.10-4.11)")
     parser.add_argument("--plots", default=None, metavar="DIR", help="write the thesis' three plots here")
     parser.add_argument("--video", default=None, metavar="FILE", help="render the move to an mp4 (OSMesa)")
@@ -509,7 +510,8 @@ def run_cli(args) -> dict:
     p, load, targets = _resolve(args)
     if args.velocity not in ("measured", "estimator"):
         raise ParameterError("--velocity", args.velocity, "'measured' or 'estimator'")
-    mv = run(p, load=load, gravity=args.gravity, duration=args.duration, targets_in=targets, velocity=args.velocity)
+    duration = check_finite_number("--duration", args.duration, lo=DURATION_RANGE_S[0], hi=DURATION_RANGE_S[1])
+    mv = run(p, load=load, gravity=args.gravity, duration=duration, targets_in=targets, velocity=args.velocity)
     out = {"system": SYSTEM, "params": {"set": p.name, "load": load, "gravity": args.gravity, **p.as_dict()},
            "metrics": metrics(mv),
            "units": {"move_time_s": "s", "settle_time_s": "s", "overshoot": "in", "steady_state_error": "in",
@@ -540,7 +542,7 @@ def summarize(out: dict) -> str:
 def add_critical_load_arguments(parser) -> None:
     _add_common(parser, with_load=False)
     parser.add_argument("--probes", type=int, default=1, help="parallel probes per bisection round (processes)")
-    parser.add_argument("--max-load", type=float, default=CRITICAL_LOAD_HI,
+    parser.add_argument("--max-load", default=CRITICAL_LOAD_HI,
                         help=f"upper end of the search [oz·s²/in] (default {CRITICAL_LOAD_HI:g}; the text's "
                              f"parameters need 4)")
 

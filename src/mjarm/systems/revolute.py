@@ -46,6 +46,7 @@ ACTUATORS = tuple(f"{j}_motor" for j in JOINTS)
 MASS = U.OZS2_PER_IN_KG
 CRITICAL_LOAD_HI = 0.4   # oz·s²/in: the search's upper end (2.5× the thesis' 0.157; every published limit ≤ 0.215)
 LOAD_MAX = 10.0  # oz·s²/in: the largest payload any entry point accepts (0.157 is the critical load)
+DURATION_RANGE_S = (1e-3, 20.0)  # simulated time any entry point accepts: 20 DELT steps to 40× a move
 INERTIA = U.OZINS2_KGM2
 POINT_INERTIA_SI = 1.0e-10   # kg·m², isotropic inertia given to every point mass (MuJoCo needs > 0)
 
@@ -302,7 +303,7 @@ def run(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool = False, du
     if hyp and not gravity:
         raise ParameterError("gravity_torque/gravity_sign", (gravity_torque, gravity_sign),
                              "the defaults ('pose', (1, 1, 1)) without gravity (they are gravity hypotheses)")
-    duration = check_finite_number("duration", duration, lo=1e-3, hi=20.0)
+    duration = check_finite_number("duration", duration, lo=DURATION_RANGE_S[0], hi=DURATION_RANGE_S[1])
     delay3 = check_finite_number("delay3", delay3, lo=0.0, hi=5.0)
     h = check_finite_number("timestep", timestep, lo=1e-7, hi=p.v("T"))
     ratio = p.v("T") / h
@@ -364,7 +365,7 @@ def reference_run(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool =
     """
     from ..reference.revolute_dsl import simulate as ref_simulate
     load = check_finite_number("load", load, lo=0.0, hi=LOAD_MAX)
-    duration = check_finite_number("duration", duration, lo=1e-3, hi=20.0)
+    duration = check_finite_number("duration", duration, lo=DURATION_RANGE_S[0], hi=DURATION_RANGE_S[1])
     targets = step_targets(p, targets)
     cst = reference_constants(p, load=load, gravity=gravity)
     lst = listing_for(p, **listing)
@@ -468,7 +469,7 @@ def critical_load(p: ParamSet = PUBLISHED, *, gravity: bool = False, targets=Non
     if engine not in ("mujoco", "reference"):
         raise ParameterError("engine", engine, "'mujoco' or 'reference'")
     duration = (1.0 if gravity else DURATION) if duration is None else \
-        check_finite_number("duration", duration, lo=1e-3, hi=20.0)
+        check_finite_number("duration", duration, lo=DURATION_RANGE_S[0], hi=DURATION_RANGE_S[1])
     t0 = time.perf_counter()
     delay3 = check_finite_number("delay3", delay3, lo=0.0, hi=5.0)
     joints = tuple(sorted(set(int(j) for j in joints)))
@@ -541,6 +542,15 @@ def choose_delay3(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool =
     Returns ``{"delay3_s", "feasible", "reason", ...}`` (delay 0 when no reverse motion is predicted).
     """
     targets = step_targets(p, targets)
+    load = check_finite_number("load", load, lo=0.0, hi=LOAD_MAX)
+    margin = check_finite_number("margin", margin, lo=0.0, lo_open=True)
+    candidates = check_count("candidates", candidates, lo=1, what="candidate delays")
+    try:
+        q0 = np.asarray(q0, float).reshape(3)
+    except (TypeError, ValueError):
+        raise ParameterError("q0", q0, "three finite joint angles [rad]") from None
+    if not np.all(np.isfinite(q0)):
+        raise ParameterError("q0", q0, "three finite joint angles [rad]")
     cst = reference_constants(p, load=load, gravity=gravity)
     from ..reference.revolute_dsl import coefficients
     c = coefficients(np.asarray(q0, float), cst, "cos")
@@ -559,7 +569,7 @@ def choose_delay3(p: ParamSet = PUBLISHED, *, load: float = 0.0, gravity: bool =
     ak1 = [math.sqrt(2 * k * p.v("Vsat")) * p.v("K1") for k in km]
     e = np.abs(targets - np.asarray(q0))
     t3s, v3s, T3 = _curve_reach(abs(acc3), ak1[2], e[2])
-    out = {"a2_alone": a2, "acc2_burst": acc2, "acc3_burst": acc3, "t3_burst_s": t3s, "q0": list(q0)}
+    out = {"a2_alone": a2, "acc2_burst": acc2, "acc3_burst": acc3, "t3_burst_s": t3s, "q0": q0.tolist()}
     if s[1] * a2 <= 0:
         return {**out, "delay3_s": 0.0, "feasible": False,
                 "reason": "JOINT2 cannot accelerate against gravity even alone (G2 ≥ stall torque): no delay helps"}
@@ -1246,19 +1256,19 @@ UNITS = {"move_time_s": "s", "settle_time_s": "s", "arrive_time_s": "s", "oversh
 
 def _add_common(parser, *, with_load: bool = True) -> None:
     if with_load:  # critical-load searches the load: no --load there
-        parser.add_argument("--load", type=float, default=0.0, help="payload at the end of link 3 [oz·s²/in] (LOAD)")
+        parser.add_argument("--load", default=0.0, help="payload at the end of link 3 [oz·s²/in] (LOAD)")
     parser.add_argument("--gravity", action="store_true", help="include gravity (App. J-K)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable")
     parser.add_argument("--params", default=DEFAULT_SET, help="published (text, default: the figures came from it) | as-run (listing as printed; reference only)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--step", default=None, help="signed step commands r1,r2,r3 in rad (default 1,1,1)")
-    parser.add_argument("--delay3", type=float, default=0.0, metavar="SECONDS", help="delay of JOINT3's step [s]")
+    parser.add_argument("--delay3", default=0.0, metavar="SECONDS", help="delay of JOINT3's step [s]")
 
 
 def add_run_arguments(parser) -> None:
     _add_common(parser)
-    parser.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 0.6, 1.0 with gravity)")
+    parser.add_argument("--duration", default=None, help="simulated time [s] (default 0.6, 1.0 with gravity)")
     parser.add_argument("--plots", default=None, metavar="DIR", help="write the thesis' three plots here")
     parser.add_argument("--video", default=None, metavar="FILE", help="render the move to an mp4 (OSMesa)")
 
@@ -1292,7 +1302,7 @@ def _resolve(args):
 def run_cli(args) -> dict:
     p, load, delay3, targets = _resolve(args)
     duration = args.duration if args.duration is not None else (1.0 if args.gravity else DURATION)
-    duration = check_finite_number("--duration", duration, lo=0.01, hi=20.0)
+    duration = check_finite_number("--duration", duration, lo=DURATION_RANGE_S[0], hi=DURATION_RANGE_S[1])
     if replay_only(p):
         mv = reference_run(p, load=load, gravity=args.gravity, duration=duration, targets=targets, delay3=delay3)
     else:
@@ -1328,7 +1338,7 @@ def add_critical_load_arguments(parser) -> None:
     parser.add_argument("--criterion", default=None, help="overshoot (default) | carry (default with --gravity)")
     parser.add_argument("--joints", default="1,2,3", metavar="J[,J...]",
                         help="joints whose overshoot counts, JOINT1-3 (default 1,2,3; the text's criterion is 1)")
-    parser.add_argument("--max-load", type=float, default=CRITICAL_LOAD_HI,
+    parser.add_argument("--max-load", default=CRITICAL_LOAD_HI,
                         help=f"upper end of the search [oz·s²/in] (default {CRITICAL_LOAD_HI:g})")
 
 
