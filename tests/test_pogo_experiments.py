@@ -84,6 +84,35 @@ def test_sensor_model_resolutions():
     assert s.tilt(0.0) == 0.0
 
 
+def test_sensor_functions_write_in_place_with_the_same_floats():
+    """The sampled law's path (``out=`` buffers) and the plain one are the same operations in the same
+    order: bit-identical on random inputs, including the ADC's saturation and the asin clip."""
+    s = P.SensorModel.from_params(P.AS_RUN, kappa=8.0)
+    x = np.random.default_rng(3).uniform(-40.0, 40.0, 4096)
+    for fn in (s.adc, s.encoder_counts, s.gyro, s.tilt):
+        out = np.empty_like(x)
+        assert fn(x, out=out) is out
+        np.testing.assert_array_equal(out, fn(x))
+    assert np.all(np.abs(s.tilt(x)) <= math.pi / 2)
+
+
+def test_the_sampled_law_allocates_nothing_that_grows_with_the_batch():
+    """A sample of :class:`BalanceLaw` writes into buffers made at ``reset``: over 1000 samples of a
+    batch of 4096 pendulums nothing is left behind and the traced peak stays below 2 kB (a temporary of
+    the batch is 32 kB; measured 264 B, and 231 kB with the temporaries the law made before)."""
+    from _alloc import best_traced_window
+    n = 4096
+    rng = np.random.default_rng(0)
+    meas = [rng.uniform(-0.2, 0.2, n) for _ in range(5)]
+    for ideal in (False, True):
+        law = P.make_law(P.AS_RUN, mode="bangbang", ideal=ideal)
+        law.reset(meas[2], meas[4])
+        for _ in range(10):
+            law(*meas)
+        left, peak, windows = best_traced_window(lambda: law(*meas), calls=1000)
+        assert left <= 64 and peak < 2048, (ideal, windows)
+
+
 def test_lqr_closed_loop_is_stable_and_discrete():
     law = P.make_law(P.AS_RUN, mode="lqr")
     assert np.all(np.abs(law.closed_loop_poles) < 1.0)

@@ -215,7 +215,7 @@ class BalancePolicy:
         if time_step.first():
             self.law = pogo.make_law(self.p, mode=self.mode, ideal=self.ideal)
             self.law.reset(o["wheel_angle"], ax)
-        return np.asarray(self.law(o["rod_angle"], o["rod_rate"], o["wheel_angle"], o["wheel_rate"], ax), float)
+        return np.array(self.law(o["rod_angle"], o["rod_rate"], o["wheel_angle"], o["wheel_rate"], ax), float)
 
 
 def thesis_policy(env, **kw) -> BalancePolicy:

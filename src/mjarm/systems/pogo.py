@@ -822,18 +822,47 @@ class SensorModel:
                    gyro_v_per_rad_s=p.si("VsecperDeg") * p.si("gyro_gain"),
                    adc_lsb=5.0 / 2 ** int(p.v("nbits")), g=p.si("g"), ideal=ideal)
 
-    def adc(self, v):
-        return np.round(np.clip(v, -self.adc_half, self.adc_half - self.adc_lsb) / self.adc_lsb) * self.adc_lsb
+    # Each function takes arrays (or numbers) and, given ``out`` (a float array of the input's shape),
+    # writes into it without allocating (the sampled law's path); the operations and their order are
+    # the same either way, so both give the same floats.
+    def adc(self, v, out=None):
+        """``nbits`` ADC over ±adc_half volts: round(clip(v, −h, h − lsb)/lsb)·lsb."""
+        out = np.maximum(v, -self.adc_half, out=_buffer(v, out))
+        np.minimum(out, self.adc_half - self.adc_lsb, out=out)
+        np.divide(out, self.adc_lsb, out=out)
+        np.rint(out, out=out)
+        return np.multiply(out, self.adc_lsb, out=out)
 
-    def encoder_counts(self, alpha2):
-        return np.floor(self.kappa * alpha2 * self.counts / (2 * math.pi))
+    def encoder_counts(self, alpha2, out=None):
+        """Whole encoder counts of the motor angle κ·α2."""
+        out = np.multiply(alpha2, self.kappa, out=_buffer(alpha2, out))
+        np.multiply(out, self.counts, out=out)
+        np.divide(out, 2 * math.pi, out=out)
+        return np.floor(out, out=out)
 
-    def gyro(self, rate):
-        return self.adc(self.gyro_v_per_rad_s * rate) / self.gyro_v_per_rad_s
+    def gyro(self, rate, out=None):
+        """Rod rate through the gyro and its ADC [rad/s]."""
+        out = np.multiply(rate, self.gyro_v_per_rad_s, out=_buffer(rate, out))
+        self.adc(out, out=out)
+        return np.divide(out, self.gyro_v_per_rad_s, out=out)
 
-    def tilt(self, ax):
-        a = self.adc(ax * self.adc_half / self.acc_full_scale) * self.acc_full_scale / self.adc_half
-        return np.arcsin(np.clip(-a / self.g, -1.0, 1.0))
+    def tilt(self, ax, out=None):
+        """Rod tilt [rad] from the accelerometer's tangential channel through its ADC: asin(−a_x/g)."""
+        out = np.multiply(ax, self.adc_half, out=_buffer(ax, out))
+        np.divide(out, self.acc_full_scale, out=out)
+        self.adc(out, out=out)
+        np.multiply(out, self.acc_full_scale, out=out)
+        np.divide(out, self.adc_half, out=out)
+        np.negative(out, out=out)
+        np.divide(out, self.g, out=out)
+        np.maximum(out, -1.0, out=out)
+        np.minimum(out, 1.0, out=out)
+        return np.arcsin(out, out=out)
+
+
+def _buffer(x, out):
+    """``out``, or a new float array holding ``x`` (0-d for a number) for the in-place steps."""
+    return np.array(x, float) if out is None else out
 
 
 class BalanceLaw:
@@ -864,33 +893,60 @@ class BalanceLaw:
         self.handover = math.radians(handover_deg)
 
     def reset(self, alpha2, ax):
-        """Initialise the estimators from the first measurement (arrays of shape (n,))."""
+        """Initialise the estimators from the first measurement (arrays of shape (n,)) and the buffers
+        every sample writes into (a sample allocates nothing)."""
         n = np.shape(alpha2)[0]
-        self.count_prev = self.s.encoder_counts(alpha2)
+        self.count_prev = self.s.encoder_counts(alpha2)         # new arrays (out=None)
         self.theta = self.s.tilt(ax)
         self.holding = np.full(n, self.mode == "lqr")
+        self._cnt, self._w1, self._w2, self._tilt = (np.zeros(n) for _ in range(4))
+        self._abs, self._tmp, self._xdot, self._vlqr, self._vbb = (np.zeros(n) for _ in range(5))
+        self._near = np.zeros(n, bool)
         self.last = np.zeros(n)
 
     def estimate(self, a1, w1, a2, w2, ax):
+        """(θ̂, ω̂1, ω̂2) at this sample: encoder-difference wheel speed, ADC'd gyro, complementary filter.
+
+        Returns the law's buffers (overwritten by the next sample); with ideal sensors the inputs."""
         if self.s.ideal:
             return a1, w1, w2
-        cnt = self.s.encoder_counts(a2)
-        w2_hat = (cnt - self.count_prev) * (2 * math.pi / self.s.counts) / (self.s.kappa * self.s.Ts)
-        self.count_prev = cnt
-        w1_hat = self.s.gyro(w1)
-        self.theta = self.s.lam * (self.theta + w1_hat * self.s.Ts) + (1 - self.s.lam) * self.s.tilt(ax)
+        s = self.s
+        cnt = s.encoder_counts(a2, out=self._cnt)
+        w2_hat = np.subtract(cnt, self.count_prev, out=self._w2)
+        np.multiply(w2_hat, 2 * math.pi / s.counts, out=w2_hat)
+        np.divide(w2_hat, s.kappa * s.Ts, out=w2_hat)
+        self.count_prev, self._cnt = cnt, self.count_prev          # this sample's counts are next one's previous
+        w1_hat = s.gyro(w1, out=self._w1)
+        # θ̂ ← λ(θ̂ + ω̂1·Ts) + (1 − λ)·θ_acc
+        np.multiply(w1_hat, s.Ts, out=self._tmp)
+        np.add(self.theta, self._tmp, out=self._tmp)
+        np.multiply(self._tmp, s.lam, out=self._tmp)
+        np.multiply(s.tilt(ax, out=self._tilt), 1 - s.lam, out=self._tilt)
+        np.add(self._tmp, self._tilt, out=self.theta)
         return self.theta, w1_hat, w2_hat
 
     def __call__(self, a1, w1, a2, w2, ax):
-        """Terminal voltage for the next sample period, shape (n,)."""
+        """Terminal voltage for the next sample period, shape (n,): the law's buffer :attr:`last`,
+        overwritten by the next call (copy it to keep it)."""
         th, w1h, w2h = self.estimate(a1, w1, a2, w2, ax)
-        self.holding |= np.abs(th) < self.handover
-        v_lqr = -(self.K[0] * th + self.K[1] * w1h + self.K[2] * w2h)
-        xdot = -np.sign(th) * self.A_curve * np.sqrt(np.abs(th))
-        v_bb = self.k2 * (w1h - xdot)
-        v = np.clip(np.where(self.holding, v_lqr, v_bb), -self.vmax, self.vmax)
-        self.last = v
-        return v
+        abs_th = np.abs(th, out=self._abs)
+        self.holding |= np.less(abs_th, self.handover, out=self._near)
+        v_lqr, tmp = self._vlqr, self._tmp                       # −(K0·θ̂ + K1·ω̂1 + K2·ω̂2)
+        np.multiply(th, self.K[0], out=v_lqr)
+        np.add(v_lqr, np.multiply(w1h, self.K[1], out=tmp), out=v_lqr)
+        np.add(v_lqr, np.multiply(w2h, self.K[2], out=tmp), out=v_lqr)
+        np.negative(v_lqr, out=v_lqr)
+        xdot = np.sign(th, out=self._xdot)                       # Ẋ = −sign(θ̂)·A·sqrt|θ̂|
+        np.negative(xdot, out=xdot)
+        np.multiply(xdot, self.A_curve, out=xdot)
+        np.multiply(xdot, np.sqrt(abs_th, out=tmp), out=xdot)
+        v_bb = np.subtract(w1h, xdot, out=self._vbb)             # K2·(ω̂1 − Ẋ)
+        np.multiply(v_bb, self.k2, out=v_bb)
+        v = self.last
+        np.copyto(v, v_bb)
+        np.copyto(v, v_lqr, where=self.holding)
+        np.maximum(v, -self.vmax, out=v)
+        return np.minimum(v, self.vmax, out=v)
 
 
 # "Holding upright": |α1| < 2° from the settling time on.  After a recovery from the feasibility angle
