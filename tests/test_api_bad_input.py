@@ -219,12 +219,19 @@ def test_the_suite_refuses_a_bad_action_with_the_spec_shape():
     from mjarm import suite
     env = suite.load("pogo", suite.TASKS_BY_DOMAIN["pogo"][0])
     env.reset()
-    for bad in (np.array([np.nan]), np.zeros(2), "abc", np.array([np.inf])):
+    for bad in (np.array([np.nan]), np.zeros(2), "abc", "1.5", np.array([np.inf]), np.array([1j]), True):
         with pytest.raises(ParameterError, match=r"action=.*1 finite number"):
             env.step(bad)
     env.reset()
     ts = env.step(np.array([1e6]))          # saturates at the spec's bound, as the hardware does
     assert np.all(np.isfinite(ts.observation["current"]))
+    env.step(0.0)                            # a number or a (1,) array for a one-input domain
+    arm = suite.load("rectangular", suite.TASKS_BY_DOMAIN["rectangular"][0])
+    arm.reset()
+    for bad in (0.0, np.zeros(2), np.zeros((1, 3)), ["1", "2", "3"], [0.0, np.nan, 0.0]):
+        with pytest.raises(ParameterError, match=r"action=.*3 finite numbers"):
+            arm.step(bad)
+    arm.step([0.0, 1.0, -1.0])               # a list of three numbers is an action
 
 
 @pytest.mark.parametrize("kw, name", [({"omega": 0.0, "zeta": 0.1}, "omega"), ({"omega": 10.0, "zeta": 1.0}, "zeta"),
@@ -292,3 +299,32 @@ def test_pogo_voltage_parameters_share_the_runs_bound():
         with pytest.raises(ParameterError, match=name):
             pogo.AS_RUN.replace(**{name: pogo.VOLTS_MAX + 1.0})
         assert pogo.AS_RUN.replace(**{name: pogo.VOLTS_MAX}).v(name) == pogo.VOLTS_MAX
+
+
+def test_the_batch_searches_and_moves_refuse_what_would_hang_or_return_nothing():
+    """tol = 0 never ended a batched k-section; duration -1 returned move time 0 and overshoot -inf (the
+    review of session 8); a batched voltage scale of 0 made the current infinite."""
+    from mjarm.batch import RectangularBatch, ksection_search, predicted_threshold_search
+
+    def probe(ids, x):
+        return np.asarray(x) > 0.5, {}
+    for kw, name in (({"tol": 0.0}, "tol"), ({"lo": 1.0}, "lo"), ({"probes": 0}, "probes"),
+                     ({"hi": float("nan")}, "hi")):
+        args = {"lo": 0.0, "hi": 1.0, "tol": 0.01, "probes": 1, **kw}
+        with pytest.raises(ParameterError, match=name):
+            ksection_search(probe, 2, **args)
+        with pytest.raises(ParameterError, match=name):
+            predicted_threshold_search(probe, 2, np.ones((2, 1)), **args)
+    res = ksection_search(probe, 2, lo=0.0, hi=1.0, tol=0.01)
+    assert np.all(np.abs(res["hi"] - 0.5) <= 0.01) and np.all(res["lo"] <= 0.5)
+    rb = RectangularBatch([R.AS_RUN])
+    for d in (-1.0, 0.0, float("nan")):
+        with pytest.raises(ParameterError, match="duration"):
+            rb.run_moves(duration=d)
+        with pytest.raises(ParameterError, match="duration"):
+            rb.critical_load(duration=d)
+    with pytest.raises(ParameterError, match="tol"):
+        rb.critical_load(tol=0.0)
+    from mjarm.batch import BatchDCMotorDrive
+    with pytest.raises(ParameterError, match="voltage_scale"):
+        BatchDCMotorDrive(R.build(R.AS_RUN).model, R.ACTUATORS, 0.0, nsim=2)

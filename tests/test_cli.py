@@ -175,19 +175,36 @@ def test_a_value_that_is_not_a_number_is_named_in_the_packages_form(argv, option
     (["run", "flexible", "--load", "x"], "--load", "[0.0, 20.0]"),
     (["run", "flexible", "--target", "x"], "--target", "[-3.0, 3.0]"),
     (["run", "flexible", "--damping", "x"], "--damping", "[0.0, 5.0]"),
-    (["run", "flexible", "--duration", "x"], "--duration", "(0.0, 60.0]"),
+    (["run", "flexible", "--duration", "x"], "--duration", "[0.006, 60.0]"),      # one DELT of the program
+    (["run", "flexible", "--model", "physical", "--duration", "1e-6"], "--duration", "[0.0002, 60.0]"),
     (["run", "pogo", "--angle", "x"], "--angle", "[-180.0, 180.0]"),
     (["run", "pogo", "--gear", "g"], "--gear", "(0.0, 100.0]"),
     (["run", "pogo", "--wheel-mass", "w"], "--wheel-mass", "(0.0, 5.0]"),
     (["run", "pogo", "--voltage", "v"], "--voltage", "[0.0, 48.0]"),
-    (["run", "pogo", "--duration", "d"], "--duration", "(0.0, 120.0]"),
+    (["run", "pogo", "--duration", "d"], "--duration", "[0.0005, 120.0]"),
+    (["run", "pogo", "--duration", "1e-4"], "--duration", "[0.0005, 120.0]"),        # shorter than a step
 ])
 def test_a_non_number_gets_the_options_range(argv, option, allowed, capsys):
     """A value that is not a number is refused with the option's allowed range (the same check as a
-    number out of range), not only "a number"."""
+    number out of range), not only "a number"; a duration must be at least one step of the model run."""
     assert _exit_code(argv) == 2
     err = _err(capsys)
     assert f"invalid parameter {option}=" in err and f"allowed a finite number in {allowed}" in err
+
+
+@pytest.mark.parametrize("argv, option, shown", [
+    (["run", "pogo", "--angle", "-5", "--duration", "0.01", "--json"], None, None),
+    (["run", "flexible", "--target", "-1e-1", "--duration", "0.03", "--json"], None, None),
+    (["run", "rectangular", "--load", "-1e-2"], "--load", "'-1e-2'"),
+])
+def test_negative_values_of_the_number_options_still_parse(argv, option, shown, capsys):
+    """Without argparse's type=float a negative number must still reach the handler as a value."""
+    code = _exit_code(argv)
+    err = _err(capsys)
+    if option is None:
+        assert code == 0, err
+    else:
+        assert code == 2 and f"invalid parameter {option}={shown}" in err and "expected one argument" not in err
 
 
 def test_reproduce_through_the_cli_runs_one_experiment(tmp_path, capsys):

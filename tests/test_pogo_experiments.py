@@ -113,6 +113,31 @@ def test_the_sampled_law_allocates_nothing_that_grows_with_the_batch():
         assert left <= 64 and peak < 2048, (ideal, windows)
 
 
+def test_recovery_metrics_reach_upright_from_either_side():
+    """Upright is reached when α1 gets to 0 from the side it started on: a start at −5° used to count as
+    upright at t = 0 (the test was α1 ≤ 0)."""
+    from mjarm.sim import Trace
+    t = np.linspace(0.0, 1.0, 101)
+    for a0, a_end, reached in ((-5.0, -3.0, False), (-5.0, 1.0, True), (5.0, 3.0, False), (5.0, -1.0, True)):
+        a1 = np.radians(np.linspace(a0, a_end, t.size))
+        x = np.zeros((t.size, 5))
+        x[:, 0] = a1
+        m = P.recovery_metrics(Trace(t=t, signals={"x": x, "V": np.zeros(t.size)}, units={}), 8.0)
+        assert m["reached_upright"] is reached, (a0, a_end)
+        if reached:                                  # the first sample at or past 0
+            crossing = t[np.flatnonzero(np.sign(a0) * a1 <= 0.0)[0]]
+            assert m["time_to_upright_s"] == crossing and 0.0 < crossing < 1.0
+
+
+def test_a_law_reset_with_one_measurement_serves_every_pendulum():
+    """``reset`` with a scalar (or (1,)) accelerometer reading for n pendulums gives each the same
+    estimator start (the in-place estimator needs (n,) buffers; a review found a () theta failing)."""
+    law = P.make_law(P.AS_RUN, mode="bangbang")
+    law.reset(np.array([0.1, 0.2, 0.3]), 0.5)
+    v = law(*[np.full(3, x) for x in (0.05, 0.1, 0.1, 0.2)], np.full(3, 0.5))
+    assert v.shape == (3,) and np.all(np.isfinite(v)) and np.all(v == v[0])
+
+
 def test_lqr_closed_loop_is_stable_and_discrete():
     law = P.make_law(P.AS_RUN, mode="lqr")
     assert np.all(np.abs(law.closed_loop_poles) < 1.0)

@@ -357,11 +357,12 @@ def test_cli_refuses_delt_where_only_the_replay_uses_it(argv, capsys):
 
 
 def test_cli_negative_numbers_in_exponent_form_reach_the_range_check(capsys):
-    """"--load -1.5e-1" is a value, not an option: the one-line range error names --load (exit 2)."""
+    """"--load -1.5e-1" is a value, not an option: the one-line range error names --load and the value as
+    typed (exit 2)."""
     from mjarm.cli import main
     assert main(["run", "rectangular", "--load", "-1.5e-1"]) == 2
     err = capsys.readouterr().err
-    assert "--load=-0.15" in err and "expected one argument" not in err
+    assert "--load='-1.5e-1'" in err and "[0.0, 100.0]" in err and "expected one argument" not in err
 
 
 def test_cli_exit_codes(capsys):

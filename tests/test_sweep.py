@@ -238,7 +238,12 @@ def test_a_directory_holding_another_sweep_is_refused_or_replaced_as_asked(tmp_p
 
 
 def test_the_critical_load_bracket_options_end_at_the_systems_load_limit():
+    """The sweep's option ranges are the systems' own: cl_lo / cl_hi end at LOAD_MAX, and the durations
+    span DURATION_RANGE_S (revolute's cl_duration starts at 0: "critical_load's own")."""
     from mjarm.systems import rectangular as R
     from mjarm.systems import revolute as V
     for ad, mod in ((S.RectangularAdapter, R), (S.RevoluteAdapter, V)):
         assert ad.OPTION_RANGES["cl_lo"][1] == ad.OPTION_RANGES["cl_hi"][1] == mod.LOAD_MAX
+        assert ad.OPTION_RANGES["duration"][:2] == mod.DURATION_RANGE_S
+        assert ad.OPTION_RANGES["cl_duration"][1] == mod.DURATION_RANGE_S[1]
+    assert S.RectangularAdapter.OPTION_RANGES["cl_duration"][:2] == R.DURATION_RANGE_S

@@ -42,14 +42,16 @@ def actuator_ids(model: mujoco.MjModel, names) -> np.ndarray:
     return ids
 
 
-def _positive(name: str, x, shape) -> np.ndarray:
-    """``x`` broadcast to ``shape``, or :class:`ParameterError` unless every entry is finite and > 0."""
+def positive_per_actuator(name: str, x, shape, *, zero: bool = False) -> np.ndarray:
+    """``x`` broadcast to ``shape``, or :class:`ParameterError` unless every entry is finite and > 0
+    (``zero``: >= 0)."""
+    allowed = f"finite numbers {'>=' if zero else '>'} 0 (one, or one per actuator: shape {shape})"
     try:
         a = np.broadcast_to(np.asarray(x, float), shape).copy()
     except (TypeError, ValueError):
-        raise ParameterError(name, x, f"finite numbers > 0, one or {shape[0]}") from None
-    if not np.all(np.isfinite(a) & (a > 0)):
-        raise ParameterError(name, x, "finite numbers > 0")
+        raise ParameterError(name, x, allowed) from None
+    if not np.all(np.isfinite(a) & ((a >= 0) if zero else (a > 0))):
+        raise ParameterError(name, x, allowed)
     return a
 
 
@@ -73,7 +75,7 @@ class DCMotorDrive:
         self.act_adr = model.actuator_actadr[self.ids].copy()
         if np.any(self.act_adr < 0):
             raise ParameterError("actuator names", self.names, "dcmotor actuators (with a current state)")
-        self.scale = _positive("voltage_scale", voltage_scale, self.ids.shape)
+        self.scale = positive_per_actuator("voltage_scale", voltage_scale, self.ids.shape)
         self.inv_scale = 1.0 / self.scale
         self._contiguous = bool(np.all(np.diff(self.ids) == 1))
         self._lo = int(self.ids[0]) if len(self.ids) else 0
@@ -131,13 +133,12 @@ class TorqueCommandMotorDrive:
     """
 
     def __init__(self, model: mujoco.MjModel, names, *, kt, ke, resistance, inductance, bm, vsat):
-        shape = (len(list(names)),)
+        names = list(names)                  # once: a generator would arrive empty at DCMotorDrive
+        shape = (len(names),)
         self.kt, self.ke, self.r, self.l, self.vsat = (
-            _positive(n, x, shape) for n, x in (("kt", kt), ("ke", ke), ("resistance", resistance),
-                                                ("inductance", inductance), ("vsat", vsat)))
-        self.bm = np.broadcast_to(np.asarray(bm, float), shape).copy()
-        if not np.all(np.isfinite(self.bm) & (self.bm >= 0)):
-            raise ParameterError("bm", bm, "finite numbers >= 0")
+            positive_per_actuator(n, x, shape) for n, x in (
+                ("kt", kt), ("ke", ke), ("resistance", resistance), ("inductance", inductance), ("vsat", vsat)))
+        self.bm = positive_per_actuator("bm", bm, shape, zero=True)
         self.motor = DCMotorDrive(model, names, np.sqrt(self.kt / self.ke))
         self.names, self.ids = self.motor.names, self.motor.ids
         self.gear = model.actuator_gear[self.ids, 0].copy()

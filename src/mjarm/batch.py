@@ -42,10 +42,10 @@ import mujoco
 import numpy as np
 from mujoco.batch import Batch, SimulationError
 
-from .actuators import DCMotorDrive, dcmotor_voltage_scale
+from .actuators import DCMotorDrive, dcmotor_voltage_scale, positive_per_actuator
 from .controllers.curve_following import CurveFollower, JointEncoders
 from .errors import NonFiniteStateError, ParameterError, check_finite_number
-from .moves import lower_end_message
+from .moves import check_bracket, lower_end_message
 from .params import ParamSet
 
 _WARN = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -86,7 +86,7 @@ class BatchDCMotorDrive(DCMotorDrive):
 
     def __init__(self, model: mujoco.MjModel, names, voltage_scale, *, nsim: int):
         super().__init__(model, names, 1.0)
-        self.scale = np.broadcast_to(np.asarray(voltage_scale, float), (nsim, len(self.ids))).copy()
+        self.scale = positive_per_actuator("voltage_scale", voltage_scale, (nsim, len(self.ids)))
         self.inv_scale = 1.0 / self.scale
 
 
@@ -322,6 +322,7 @@ class RectangularBatch:
         if rows.size == 0:
             return res
         h = self.h
+        duration = check_finite_number("duration", duration, lo=R.DURATION_RANGE_S[0], hi=R.DURATION_RANGE_S[1])
         nsteps = int(round(duration / h))
         if record_every is None:
             record_every = max(1, int(round(5e-5 / h)))
@@ -600,6 +601,7 @@ def ksection_search(probe, n: int, *, lo: float, hi: float, tol: float, probes: 
     Returns ``{"lo", "hi", "fails_at_hi", "evaluations", "failed"}`` arrays of length n (entries
     outside ``ids`` untouched: lo = hi = nan).
     """
+    lo, hi, tol, probes = check_bracket(lo, hi, tol, probes)
     ids = np.arange(n) if ids is None else np.asarray(ids, np.int64)
     lo_a, hi_a = np.full(n, np.nan), np.full(n, np.nan)
     lo_a[ids], hi_a[ids] = float(lo), float(hi)
@@ -746,6 +748,7 @@ def predicted_threshold_search(probe, n: int, features: np.ndarray, *, lo: float
     searched without prediction, a linear model of their results on ``features`` (n, k) predicts
     the others.  The returned brackets equal :func:`ksection_search`'s under the monotonicity
     assumption whatever the prediction (it only changes the number of runs)."""
+    lo, hi, tol, probes = check_bracket(lo, hi, tol, probes)
     g = search_grid(lo, hi, tol, probes)
     features = np.asarray(features, float)
     k = features.shape[1]
@@ -872,7 +875,8 @@ class RevoluteBatch:
         V, m, b, bd = self.V, self.model, self.batch, self.data
         from .moves import Move
         n = self.nsim
-        duration = V.DURATION if duration is None else float(duration)
+        duration = V.DURATION if duration is None else \
+            check_finite_number("duration", duration, lo=V.DURATION_RANGE_S[0], hi=V.DURATION_RANGE_S[1])
         rows = np.arange(n) if ids is None else np.asarray(ids, np.int64)
         res = RevoluteMoves([None] * n, np.full((n, 3), np.nan), np.zeros(n, bool), np.zeros(n, np.int64), {})
         if rows.size == 0:
@@ -981,7 +985,8 @@ class RevoluteBatch:
         V = self.V
         n = self.nsim
         crit = V.OVERSHOOT_CRITERION_RAD
-        duration = duration or (1.0 if self.gravity else V.DURATION)
+        duration = (1.0 if self.gravity else V.DURATION) if duration is None else \
+            check_finite_number("duration", duration, lo=V.DURATION_RANGE_S[0], hi=V.DURATION_RANGE_S[1])
 
         def probe(ids, x):
             ids = np.asarray(ids)

@@ -77,6 +77,17 @@ def lower_end_message(lo: float) -> str:
     return f"fails already at the search's lower end {lo:g}: the threshold is below the bracket (lower the lower end)"
 
 
+def check_bracket(lo, hi, tol, probes) -> tuple[float, float, float, int]:
+    """A threshold search's bracket and step, checked: finite lo < hi, tol > 0 (0 never ends), probes a
+    whole number ≥ 1; :class:`ParameterError` naming the bad one otherwise."""
+    lo = check_finite_number("lo", lo)
+    hi = check_finite_number("hi", hi)
+    if not lo < hi:
+        raise ParameterError("lo", lo, f"below hi = {hi:g} (an empty bracket)")
+    tol = check_finite_number("tol", tol, lo=0.0, lo_open=True)
+    return lo, hi, tol, check_count("probes", probes, what="probes per round")
+
+
 def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: float, tol: float,
                      probes: int = 1, pool=None) -> dict:
     """k-section for the smallest x in (lo, hi] with ``fails(make_args(x))`` (assumed monotone).
@@ -88,12 +99,7 @@ def threshold_search(fails: Callable, make_args: Callable, *, lo: float, hi: flo
     bracket that still ends at ``lo`` has ``lo`` probed, and if it fails there ParameterError says the
     threshold is below the bracket (instead of a value just above ``lo``).
     """
-    lo = check_finite_number("lo", lo)
-    hi = check_finite_number("hi", hi)
-    if not lo < hi:
-        raise ParameterError("lo", lo, f"below hi = {hi:g} (an empty bracket)")
-    check_finite_number("tol", tol, lo=0.0, lo_open=True)
-    check_count("probes", probes, what="probes per round")
+    lo, hi, _, _ = check_bracket(lo, hi, tol, probes)
     nev, lo0 = 1, float(lo)
     if not fails(make_args(hi)):
         return {"lo": hi, "hi": hi, "evaluations": nev, "failed_at_hi": False}

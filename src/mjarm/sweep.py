@@ -227,7 +227,8 @@ class RectangularAdapter:
     OPTIONS = {"duration": 0.08, "cl_duration": 0.12, "cl_lo": 0.0, "cl_hi": 2.0, "cl_tol": 0.005,
                "cl_predicted": 1.0, "cl_settle_stop": 1.0}
     # (lo, hi, kind): "closed" [lo, hi], "open" (lo, hi], "flag" 0 or 1 (rectangular.run's own limits)
-    # cl_lo / cl_hi up to rectangular.LOAD_MAX (100 oz·s²/in; test_sweep checks the two agree)
+    # cl_lo / cl_hi up to rectangular.LOAD_MAX (100 oz·s²/in), durations rectangular.DURATION_RANGE_S
+    # (test_sweep checks that they agree)
     OPTION_RANGES = {"duration": (1e-4, 10.0, "closed"), "cl_duration": (1e-4, 10.0, "closed"),
                      "cl_lo": (0.0, 100.0, "closed"), "cl_hi": (0.0, 100.0, "open"), "cl_tol": (0.0, 1.0, "open"),
                      "cl_predicted": (0, 1, "flag"), "cl_settle_stop": (0, 1, "flag")}
@@ -370,7 +371,8 @@ class RevoluteAdapter:
     OPTIONS = {"duration": 1.0, "cl_duration": 0.0, "cl_lo": 0.0, "cl_hi": 0.4, "cl_tol": 0.002, "cl_probes": 2.0,
                "cl_predicted": 1.0}
     # (lo, hi, kind) as RectangularAdapter's; "count" a whole number; cl_duration 0 = critical_load's own
-    # cl_lo / cl_hi up to revolute.LOAD_MAX (10 oz·s²/in; test_sweep checks the two agree)
+    # cl_lo / cl_hi up to revolute.LOAD_MAX (10 oz·s²/in), durations up to revolute.DURATION_RANGE_S
+    # (test_sweep checks that they agree)
     OPTION_RANGES = {"duration": (1e-3, 20.0, "closed"), "cl_duration": (0.0, 20.0, "closed"),
                      "cl_lo": (0.0, 10.0, "closed"), "cl_hi": (0.0, 10.0, "open"), "cl_tol": (0.0, 1.0, "open"),
                      "cl_probes": (1, 64, "count"), "cl_predicted": (0, 1, "flag")}

@@ -77,10 +77,10 @@ class Task(base.Task):
         hardware does); a wrong length, a non-number or a NaN / inf is.
         """
         allowed = f"{n} finite number{'s' if n > 1 else ''} (the action spec's shape ({n},))"
-        try:
-            a = np.asarray(action, dtype=float)
-        except (TypeError, ValueError):
-            raise ParameterError("action", action, allowed) from None
+        a = np.asarray(action)
+        if a.dtype.kind not in "iuf":                # real numbers only: not "1.5", True or 1j
+            raise ParameterError("action", action, allowed)
+        a = a.astype(float, copy=False)
         if a.size != n or a.ndim > 1 or not np.all(np.isfinite(a)):
             raise ParameterError("action", action, allowed)
         return a.reshape(n)

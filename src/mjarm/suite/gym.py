@@ -64,7 +64,7 @@ class GymEnv(gymnasium.Env):
         return self._obs(ts), {"time": float(self.env.physics.data.time)}
 
     def step(self, action):
-        ts = self.env.step(np.asarray(action, np.float64))
+        ts = self.env.step(action)          # the task checks it (suite._common.Task.checked_action)
         last = ts.last()
         terminated = bool(last and ts.discount == 0.0)
         truncated = bool(last and not terminated)

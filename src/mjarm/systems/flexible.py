@@ -579,8 +579,9 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
             raise ParameterError(name, val, f"unset with controller={controller!r} (it does not read it)")
     load_kg = check_finite_number("load_kg", load_kg, lo=0.0, hi=LOAD_MAX_KG)
     target = check_finite_number("target", target, lo=-3.0, hi=3.0)
+    timestep = check_finite_number("timestep", timestep, lo=0.0, lo_open=True, hi=1e-2)
     if duration is not None:
-        duration = check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
+        duration = check_finite_number("duration", duration, lo=timestep, hi=DURATION_MAX_S)   # one step
     if controller == "thesis":
         kv = check_finite_number("kv", 8.0 if kv is None else kv, lo=0.0, lo_open=True, hi=1e3)
         kp = check_finite_number("kp", 16.0 if kp is None else kp, lo=0.0, lo_open=True, hi=1e4)
@@ -1798,9 +1799,6 @@ def run(args: argparse.Namespace) -> dict:
     if controller == "shaped" and inp_given is not None:
         raise ParameterError("--input", inp_given, "unset with --controller shaped (it plans its own shaped move)")
     sat = 15.0 if getattr(args, "saturate", False) or controller == "shaped" else None
-    duration = getattr(args, "duration", None)
-    if duration is not None:
-        duration = check_finite_number("--duration", duration, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
     video = getattr(args, "video", None)
     exag_given = getattr(args, "exaggerate", None)
     if video is not None and model != "physical":
@@ -1811,6 +1809,10 @@ def run(args: argparse.Namespace) -> dict:
     sets = parse_assignments(getattr(args, "set", None))
     t1, prog = assign_to_sets(sets, TABLE1, PROGRAM)
     refuse_override(prog, PROGRAM, "FINTIM", "the listing's run length, which a run takes from --duration")
+    duration = getattr(args, "duration", None)
+    if duration is not None:              # at least one step: the program's DELT, or the physical arm's
+        duration = check_finite_number("--duration", duration, hi=DURATION_MAX_S,
+                                       lo=prog.si("DELT") if model == "thesis" else TIMESTEP)
     params = {"load_kg": load, "target_rad": target, "kv": kv, "kp": kp, "input": inp, "damping": zeta,
               "model": model, "controller": controller, "saturation_mA": sat,
               "set": sets}

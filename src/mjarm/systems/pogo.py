@@ -896,8 +896,9 @@ class BalanceLaw:
         """Initialise the estimators from the first measurement (arrays of shape (n,)) and the buffers
         every sample writes into (a sample allocates nothing)."""
         n = np.shape(alpha2)[0]
-        self.count_prev = self.s.encoder_counts(alpha2)         # new arrays (out=None)
-        self.theta = self.s.tilt(ax)
+        # new arrays of shape (n,) (a scalar or (1,) measurement is the same for every pendulum)
+        self.count_prev = np.broadcast_to(self.s.encoder_counts(alpha2), (n,)).copy()
+        self.theta = np.broadcast_to(self.s.tilt(ax), (n,)).copy()
         self.holding = np.full(n, self.mode == "lqr")
         self._cnt, self._w1, self._w2, self._tilt = (np.zeros(n) for _ in range(4))
         self._abs, self._tmp, self._xdot, self._vlqr, self._vbb = (np.zeros(n) for _ in range(5))
@@ -1012,7 +1013,7 @@ def balance_batch(p: ParamSet, a0_rad, w0, *, mode: str = "bangbang", ideal: boo
                                  "non-finite entries", "finite numbers")
     if not np.all(np.abs(a0_chk) <= math.pi):
         raise ParameterError("a0_rad", float(np.max(np.abs(a0_chk))), "angles in [-pi, pi] rad")
-    check_finite_number("duration", duration, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
+    check_finite_number("duration", duration, lo=p.si("Ts"), hi=DURATION_MAX_S)     # at least one sample
     spec = build_spec(p, timestep=timestep)
     for s in list(spec.sensors):                 # keep only what the law reads (same dynamics)
         if s.name != "accel":
@@ -1112,7 +1113,8 @@ def recovery_metrics(tr, kappa: float, *, band_deg: float = HOLD_BAND_DEG) -> di
     ``settle_time_1deg_s`` in a 1° band (nan while the rod still leans ~1° to brake the wheel)."""
     x = tr["x"]
     a1 = np.degrees(x[:, 0])
-    below = np.flatnonzero(a1 <= 0.0)
+    side = 1.0 if a1[0] >= 0.0 else -1.0        # upright is reached when α1 reaches 0 from its start side
+    below = np.flatnonzero(side * a1 <= 0.0)
     return {"reached_upright": bool(len(below)), "time_to_upright_s": float(tr.t[below[0]]) if len(below) else None,
             "settle_time_s": _settle(tr.t, a1, band_deg), "settle_time_1deg_s": _settle(tr.t, a1, 1.0),
             "final_angle_deg": float(a1[-1]), "min_angle_deg": float(a1.min()),
@@ -1256,7 +1258,7 @@ def _resolve(args):
     if args.controller != "none" and volts <= 0:
         raise ParameterError("--voltage", args.voltage, "a positive saturation voltage for a closed loop")
     dur = args.duration if args.duration is not None else (2.0 if args.controller == "none" else 4.0)
-    dur = check_finite_number("--duration", dur, lo=0.0, lo_open=True, hi=DURATION_MAX_S)
+    dur = check_finite_number("--duration", dur, lo=TIMESTEP, hi=DURATION_MAX_S)       # at least one step
     return p, angle, kappa, mw, volts, dur
 
 

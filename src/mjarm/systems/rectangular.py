@@ -38,7 +38,7 @@ ACTUATORS = tuple(f"{a}_motor" for a in AXES)
 MASS = U.OZS2_PER_IN_KG
 CRITICAL_LOAD_HI = 2.0   # oz·s²/in: the bisection's upper end (2.4× the thesis' 0.83; the text's parameters need 4)
 LOAD_MAX = 100.0  # oz·s²/in: the largest payload any entry point accepts (0.83 is the critical load)
-DURATION_RANGE_S = (1e-4, 10.0)  # simulated time any entry point accepts: two DELT steps to 100× a move
+DURATION_RANGE_S = (1e-4, 10.0)  # simulated time any entry point accepts: two DELT steps to ~240× the 42 ms move
 INERTIA = U.OZINS2_KGM2
 
 # ----------------------------------------------------------------------------------------------

@@ -46,7 +46,7 @@ ACTUATORS = tuple(f"{j}_motor" for j in JOINTS)
 MASS = U.OZS2_PER_IN_KG
 CRITICAL_LOAD_HI = 0.4   # oz·s²/in: the search's upper end (2.5× the thesis' 0.157; every published limit ≤ 0.215)
 LOAD_MAX = 10.0  # oz·s²/in: the largest payload any entry point accepts (0.157 is the critical load)
-DURATION_RANGE_S = (1e-3, 20.0)  # simulated time any entry point accepts: 20 DELT steps to 40× a move
+DURATION_RANGE_S = (1e-3, 20.0)  # simulated time any entry point accepts: 20 DELT steps to ~55× a move (335-382 ms)
 INERTIA = U.OZINS2_KGM2
 POINT_INERTIA_SI = 1.0e-10   # kg·m², isotropic inertia given to every point mass (MuJoCo needs > 0)
 
