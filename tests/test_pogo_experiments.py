@@ -93,6 +93,14 @@ def test_sensor_functions_write_in_place_with_the_same_floats():
         out = np.empty_like(x)
         assert fn(x, out=out) is out
         np.testing.assert_array_equal(out, fn(x))
+    # and the appendix-A2 chain as written before the in-place rewrite (np.clip / np.round)
+    def adc(v):
+        return np.round(np.clip(v, -2.5, 2.5 - s.adc_lsb) / s.adc_lsb) * s.adc_lsb
+    g = s.gyro_v_per_rad_s
+    np.testing.assert_array_equal(s.adc(x), adc(x))
+    np.testing.assert_array_equal(s.gyro(x), adc(g * x) / g)
+    np.testing.assert_array_equal(s.encoder_counts(x), np.floor(s.kappa * x * s.counts / (2 * math.pi)))
+    np.testing.assert_array_equal(s.tilt(x), np.arcsin(np.clip(-(adc(x * 2.5 / 20.0) * 20.0 / 2.5) / s.g, -1, 1)))
     assert np.all(np.abs(s.tilt(x)) <= math.pi / 2)
 
 
