@@ -74,10 +74,20 @@ def _difference(fn, T: float, repeats: int, what: str) -> float:
 
 def measure_case(case: BenchCase, *, repeats: int = 3) -> dict:
     """Raw ``mj_step``, the controlled run and the reference, per step and per simulated second."""
+    from .errors import ParameterError, check_count, check_finite_number
+    if not isinstance(case, BenchCase):
+        raise ParameterError("case", case, "a mjarm.bench.BenchCase")
+    check_count("repeats", repeats, lo=1, what="timed repetitions")
+    if isinstance(case.duration_s, bool):
+        raise ParameterError(f"{case.system} / {case.name}: duration_s", case.duration_s,
+                             "a finite number of seconds > 0")
+    T = check_finite_number(f"{case.system} / {case.name}: duration_s", case.duration_s, lo=0.0, lo_open=True)
     m = case.model()
     h = float(m.opt.timestep)
-    T = float(case.duration_s)
     n = int(round(T / h))
+    if n < 1:                   # no step to time: a division by zero below
+        raise ParameterError(f"{case.system} / {case.name}: duration_s", case.duration_s,
+                             f"at least one timestep of the model ({h:g} s)")
     d = mujoco.MjData(m)
 
     def raw():
@@ -111,17 +121,26 @@ def measure_case(case: BenchCase, *, repeats: int = 3) -> dict:
     return out
 
 
-def system_cases(names=None) -> list[BenchCase]:
-    """The registered cases of ``names`` (default: every system), in registration order."""
+def system_cases(names=None, *, option: str = "system") -> list[BenchCase]:
+    """The registered cases of ``names`` (default None: every system; one name or a list of names), in
+    registration order.  ``option``: how errors name the selection (the CLI's ``--system``)."""
     from .errors import ParameterError
     from .registry import SYSTEMS, load_all
     load_all()
     with_bench = [s for s in SYSTEMS.values() if s.bench is not None]
-    if names:
-        known = {s.name for s in with_bench}
+    known = {s.name for s in with_bench}
+    if isinstance(names, str):          # one name, not its letters
+        names = [names]
+    if names is not None:
+        try:
+            names = list(names)
+        except TypeError:
+            raise ParameterError(option, names, "None (every system) or a list of system names") from None
+        if not names:                   # an empty selection is a mistake, not "every system"
+            raise ParameterError(option, names, "None (every system) or at least one of " + ", ".join(sorted(known)))
         for nm in names:
             if nm not in known:
-                raise ParameterError("system", nm, ", ".join(sorted(known)))
+                raise ParameterError(option, nm, "one of " + ", ".join(sorted(known)))
         with_bench = [s for s in with_bench if s.name in names]
     return [c for s in with_bench for c in s.bench()]
 
@@ -133,7 +152,16 @@ def _best(fn, repeats=3):
 DEFAULT_STEPS = 20000      # the rectangular detail's step count: 0.2 s simulated at 10 µs
 
 
+STEPS_RANGE = (100, 10_000_000)
+
+
+def _check_steps(steps, name: str = "steps") -> int:
+    from .errors import check_count
+    return check_count(name, steps, lo=STEPS_RANGE[0], hi=STEPS_RANGE[1], what="steps")
+
+
 def measure(steps: int = DEFAULT_STEPS) -> dict:
+    _check_steps(steps)         # 0 was a division by zero, a negative count an error about "duration"
     from .controllers import CurveFollower
     from .systems import rectangular as R
 
@@ -222,10 +250,8 @@ def main(*, steps: int | None = None, as_json: bool = False, systems=None) -> in
     if steps is not None and not detail:
         raise ParameterError("--steps", steps, "only with the rectangular arm's detail (add --system rectangular, "
                              "or give no --system)")
-    steps = DEFAULT_STEPS if steps is None else steps
-    if not (isinstance(steps, int) and 100 <= steps <= 10_000_000):
-        raise ParameterError("--steps", steps, "an integer in [100, 10000000]")
-    cases = system_cases(systems)
+    steps = DEFAULT_STEPS if steps is None else _check_steps(steps, "--steps")
+    cases = system_cases(systems, option="--system")
     rows = [measure_case(c) for c in cases]
     r = measure(steps) if detail else None
     if as_json:

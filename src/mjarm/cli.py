@@ -119,6 +119,8 @@ def _check_output_paths(args) -> None:
             raise ParameterError("--video", video, "a file path such as out/move.mp4")
         if Path(video).is_dir():
             raise ParameterError("--video", video, "a file path, not a directory")
+        if Path(video).suffix.lower() != ".mp4":    # else ffmpeg fails after the whole run
+            raise ParameterError("--video", video, "a file path ending in .mp4 (the videos are H.264 mp4)")
         _writable_dir("--video", str(Path(video).parent), "the video's folder", shown=str(video))
 
 

@@ -45,14 +45,28 @@ class Param:
     lo_open: bool = False
     integer: bool = False       # a count or a flag: only whole values (flags: 0 or 1)
 
+    def __post_init__(self):
+        # a table entry is checked like a --set value: its own range holds it, the range is a range, and
+        # the factor to SI is a finite positive number (a NaN or out-of-range value fails at import)
+        if not isinstance(self.name, str) or not self.name:
+            raise ParameterError("name", self.name, "a non-empty string")
+        for bound in ("lo", "hi"):
+            b = getattr(self, bound)
+            if b is not None and (isinstance(b, bool) or not isinstance(b, (int, float)) or math.isnan(b)):
+                raise ParameterError(f"{self.name} ({bound})", b, "None or a number")
+        if self.lo is not None and self.hi is not None and self.lo > self.hi:
+            raise ParameterError(f"{self.name} (lo, hi)", (self.lo, self.hi), "a range with lo <= hi")
+        check_finite_number(f"{self.name} (to_si)", self.to_si, lo=0.0, lo_open=True)
+        self._validated(self.value)
+
     @property
     def si(self) -> float:
         """The value in SI units."""
         return self.value * self.to_si
 
-    def with_value(self, value) -> "Param":
-        """A copy with a new (validated) value in source units (True / False only for a flag)."""
-        if isinstance(value, bool) and self.unit != "flag":
+    def _validated(self, value) -> float:
+        """``float(value)`` if this parameter can take it, else ParameterError naming the range."""
+        if _is_bool(value) and self.unit != "flag":
             raise ParameterError(self.name, value, f"a number in {self.unit} (a boolean is taken only by a flag)")
         v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open)
         if self.integer and not v.is_integer():
@@ -60,7 +74,11 @@ class Param:
             hi = "inf" if self.hi is None else f"{self.hi:g}"
             allowed = "0 or 1 (a flag)" if self.unit == "flag" else f"a whole number in [{lo}, {hi}]"
             raise ParameterError(self.name, value, allowed)
-        return dataclasses.replace(self, value=v)
+        return v
+
+    def with_value(self, value) -> "Param":
+        """A copy with a new (validated) value in source units (True / False only for a flag)."""
+        return dataclasses.replace(self, value=self._validated(value))
 
     def as_dict(self) -> dict:
         return {"value": self.value, "unit": self.unit, "si": self.si, "si_unit": self.si_unit,
@@ -68,6 +86,11 @@ class Param:
 
 
 _WHOLE_UNITS = ("flag", "bits", "samples")
+
+
+def _is_bool(x) -> bool:
+    """A Python or a numpy boolean (``np.bool_`` is not a ``bool``)."""
+    return isinstance(x, bool) or (type(x).__name__ in ("bool_", "bool") and type(x).__module__ == "numpy")
 
 
 def P(name, value, unit, to_si, si_unit, source, note="", *, lo=0.0, hi=None, lo_open=False,
@@ -78,7 +101,9 @@ def P(name, value, unit, to_si, si_unit, source, note="", *, lo=0.0, hi=None, lo
         integer = unit in _WHOLE_UNITS
     if unit == "flag":
         lo, hi = 0.0, 1.0
-    return Param(name, float(value), unit, float(to_si), si_unit, source, note, lo, hi, lo_open, integer)
+    value = check_finite_number(name, value) if not _is_bool(value) else float(value)
+    to_si = check_finite_number(f"{name} (to_si)", to_si, lo=0.0, lo_open=True)
+    return Param(name, value, unit, to_si, si_unit, source, note, lo, hi, lo_open, integer)
 
 
 #: the open :func:`recording_reads` sets (usually none: then a read costs one truthiness test)
@@ -103,30 +128,48 @@ class ParamSet(Mapping):
     """An immutable, named set of :class:`Param` keyed by name."""
 
     def __init__(self, name: str, params: Mapping[str, Param] | list[Param], *, description: str = ""):
-        items = params.values() if isinstance(params, Mapping) else params
-        self._p = {p.name: p for p in items}
+        if isinstance(params, Mapping):
+            for k, p in params.items():
+                if not isinstance(p, Param) or k != p.name:
+                    raise ParameterError(f"params[{k!r}]", p, f"a Param named {k!r}")
+            items = list(params.values())
+        else:
+            try:
+                items = list(params)
+            except TypeError:
+                raise ParameterError("params", params, "a list of Param or a mapping of name to Param") from None
+        self._p = {}
+        for p in items:
+            if not isinstance(p, Param):
+                raise ParameterError("params", p, "Param objects only")
+            if p.name in self._p:
+                raise ParameterError("params", p.name, f"each parameter name once (set {name!r} has it twice)")
+            self._p[p.name] = p
         self.name = name
         self.description = description
 
     # Mapping protocol
     def __getitem__(self, key: str) -> Param:
-        if _RECORDERS:
+        if _RECORDERS and isinstance(key, str):
             for names in _RECORDERS:
                 names.add(key)
-        try:
+        try:                                # inline, not self._param(key): p.v() is read in setup loops
             return self._p[key]
-        except KeyError:
+        except (KeyError, TypeError):       # TypeError: an unhashable key (a list ...) is no name either
             raise UnknownParameterError(key, self._p) from None
 
     def _param(self, key: str) -> Param:
         """``self[key]`` without counting as a read (for building, ``--set`` and checks)."""
         try:
             return self._p[key]
-        except KeyError:
+        except (KeyError, TypeError):       # TypeError: an unhashable key (a list ...) is no name either
             raise UnknownParameterError(key, self._p) from None
 
     def __contains__(self, key) -> bool:
-        return key in self._p
+        try:
+            return key in self._p
+        except TypeError:
+            return False
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._p)
@@ -147,14 +190,23 @@ class ParamSet(Mapping):
 
     def replace(self, *, label: str | None = None, **values) -> "ParamSet":
         """A new set with some values replaced (source units); unknown names raise ParameterError."""
+        if label is not None and (not isinstance(label, str) or not label.strip()):
+            raise ParameterError("label", label, "None (keep the set's name) or a non-empty string")
         new = dict(self._p)
         for k, val in values.items():
             new[k] = self._param(k).with_value(val)
         return ParamSet(label or self.name, new, description=self.description)
 
     def scaled(self, *, label: str | None = None, **factors) -> "ParamSet":
-        """A new set with values multiplied by factors (e.g. ``Kt=1.1``)."""
-        return self.replace(label=label, **{k: self._param(k).value * f for k, f in factors.items()})
+        """A new set with values multiplied by factors (e.g. ``Kt=1.1``); a factor is a finite number
+        (not a boolean), and the product must lie in the parameter's range."""
+        values = {}
+        for k, f in factors.items():
+            v = self._param(k).value
+            if _is_bool(f):
+                raise ParameterError(f"{k} (scale factor)", f, "a finite number (not a boolean)")
+            values[k] = v * check_finite_number(f"{k} (scale factor)", f)
+        return self.replace(label=label, **values)
 
     def values(self):  # type: ignore[override]
         return self._p.values()
@@ -168,6 +220,8 @@ class ParamSet(Mapping):
 
     def differences(self, other: "ParamSet") -> dict:
         """Names whose values differ from ``other``: ``{name: (self_value, other_value)}``."""
+        if not isinstance(other, ParamSet):
+            raise ParameterError("other", other, "a ParamSet")
         out = {}
         for k, p in self._p.items():
             q = other._p.get(k)
@@ -179,11 +233,15 @@ class ParamSet(Mapping):
 def parse_assignments(items: list[str] | None) -> dict[str, float]:
     """Parse ``["NAME=VALUE", ...]`` (CLI ``--set``) into a dict; malformed items raise ParameterError."""
     out: dict[str, float] = {}
+    if isinstance(items, str):      # one "NAME=VALUE", not a list of its characters
+        items = [items]
     for item in items or []:
-        if "=" not in item:
-            raise ParameterError("--set", item, "NAME=VALUE")
+        if not isinstance(item, str) or "=" not in item or not item.partition("=")[0].strip():
+            raise ParameterError("--set", item, "NAME=VALUE (a name, '=', a number)")
         k, _, val = item.partition("=")
         k = k.strip()
+        if k in out:                # two values for one name: neither silently wins
+            raise ParameterError("--set", item, f"each NAME once ({k} is already set to {out[k]:g})")
         try:
             out[k] = float(val.strip())      # range and finiteness are checked by Param.with_value
         except ValueError:
@@ -195,6 +253,13 @@ def assign_to_sets(values: Mapping[str, float], *sets: ParamSet) -> tuple[ParamS
     """``sets`` with ``values`` (``--set`` overrides, source units) applied to every set that holds each
     name (labelled ``<name>+set`` where changed); a name no set holds raises UnknownParameterError
     listing all names."""
+    if not sets:
+        raise ParameterError("sets", sets, "at least one ParamSet")
+    for s in sets:
+        if not isinstance(s, ParamSet):
+            raise ParameterError("sets", s, "ParamSet objects")
+    if not isinstance(values, Mapping):
+        raise ParameterError("values", values, "a mapping of parameter name to value")
     known = {k for s in sets for k in s}
     for k in values:
         if k not in known:

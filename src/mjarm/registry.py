@@ -10,8 +10,11 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import pkgutil
+import re
 from collections.abc import Callable
 from pathlib import Path
+
+from .errors import ParameterError, check_finite_number
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,6 +29,15 @@ class ExperimentContext:
     quick: bool = False
     plots: bool = True
     video: bool = False
+
+    def __post_init__(self):
+        import os
+        if not isinstance(self.out_dir, (str, os.PathLike)) or not str(self.out_dir).strip():
+            raise ParameterError("out_dir", self.out_dir, "a directory path (a non-empty str or Path)")
+        object.__setattr__(self, "out_dir", Path(self.out_dir))     # experiments write ctx.out_dir / "name"
+        for flag in ("quick", "plots", "video"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ParameterError(flag, getattr(self, flag), "True or False")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,7 +69,26 @@ EXPERIMENTS: dict[str, Experiment] = {}
 SYSTEMS: dict[str, System] = {}
 
 
+#: a system or experiment name: it becomes part of ids, ``--only`` patterns, CLI choices and file names
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]*")
+_NAME_ALLOWED = "a non-empty name of letters, digits, '_' and '-' (no '.', ',', '*', '?', '[' or spaces)"
+
+
+def _check_name(what: str, value) -> str:
+    if not isinstance(value, str) or not _NAME.fullmatch(value):
+        raise ParameterError(what, value, _NAME_ALLOWED)
+    return value
+
+
 def register_system(system: System) -> System:
+    """Register ``system`` under ``system.name`` (once: a second, different system of that name is refused)."""
+    if not isinstance(system, System):
+        raise ParameterError("system", system, "a mjarm.registry.System")
+    _check_name("system.name", system.name)
+    old = SYSTEMS.get(system.name)
+    if old is not None and old != system:
+        raise ParameterError("system.name", system.name, "a name no other system has (already registered: "
+                             f"{old.title!r})")
     SYSTEMS[system.name] = system
     return system
 
@@ -65,11 +96,22 @@ def register_system(system: System) -> System:
 def experiment(system: str, name: str, *, title: str, reproduces: str, source: str,
                quick: bool = False, cost_s: float = 1.0):
     """Decorator registering ``func(ctx) -> ExperimentResult`` as experiment ``system.name``."""
+    _check_name("system", system)
+    _check_name("name", name)
+    if not isinstance(quick, bool):
+        raise ParameterError("quick", quick, "True or False")
+    if isinstance(cost_s, bool):
+        raise ParameterError("cost_s", cost_s, "a finite number of seconds >= 0")
+    cost_s = check_finite_number("cost_s", cost_s, lo=0.0)      # the report schedules by it
 
     def deco(func):
         eid = f"{system}.{name}"
+        if not callable(func):
+            raise ParameterError(eid, func, "a function ctx -> ExperimentResult")
         if eid in EXPERIMENTS and EXPERIMENTS[eid].func is not func:
-            raise ValueError(f"experiment {eid} registered twice")
+            old = EXPERIMENTS[eid].func
+            raise ParameterError("experiment", eid, "an id registered once (already registered by "
+                                 f"{getattr(old, '__module__', '?')}.{getattr(old, '__qualname__', old)!s})")
         EXPERIMENTS[eid] = Experiment(eid, system, title, reproduces, source, func, quick, cost_s)
         return func
 

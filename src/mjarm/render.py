@@ -39,6 +39,93 @@ def _use_bundled_ffmpeg(mediapy) -> None:
         mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
 
 
+MAX_FPS = 240
+MAX_FRAMES = 60_000          # 33 min at 30 fps: far above any run's video (10 s at 50x: 15 001 frames)
+VIDEO_SUFFIX = ".mp4"
+
+
+def check_video_path(path, name: str = "path") -> Path:
+    """``Path(path)`` if a video can be written there: a ``.mp4`` file path (not a directory) whose
+    folder exists or can be created and is writable; else ParameterError naming ``name``.  Creates
+    the folder."""
+    import tempfile
+
+    from .errors import ParameterError
+    if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
+        raise ParameterError(name, path, "a file path ending in .mp4")
+    p = Path(path)
+    if p.is_dir():
+        raise ParameterError(name, str(path), "a file path ending in .mp4, not a directory")
+    if p.suffix.lower() != VIDEO_SUFFIX:
+        raise ParameterError(name, str(path), "a file path ending in .mp4 (the videos are H.264 mp4)")
+    blocker = next((d for d in p.parents if d.exists() and not d.is_dir()), None)
+    if blocker is not None:
+        raise ParameterError(name, str(path), f"a file path in a directory ({blocker} is a file)")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=p.parent):      # a real write: as root, os.access says yes on /proc
+            pass
+    except OSError as exc:
+        raise ParameterError(name, str(path), f"a path in a writable directory ({exc.strerror or exc})") from None
+    return p
+
+
+def _check_render_args(model, times, qpos, path, camera, time_scale, label, width, height, fps, before_render,
+                       poster):
+    """The validated ``(times, qpos, path)`` of :func:`render_states`, or ParameterError."""
+    import numbers
+
+    from .errors import ParameterError, check_count, check_finite_number
+    if not isinstance(model, mujoco.MjModel):
+        raise ParameterError("model", model, "a mujoco.MjModel")
+    cams = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
+    cam_allowed = ("one of the model's cameras: " + ", ".join(repr(c) for c in cams) if cams else
+                   "-1 (the free camera: the model has no named camera)") + f", or an index in [-1, {model.ncam - 1}]"
+    if isinstance(camera, mujoco.MjvCamera):
+        pass
+    elif isinstance(camera, str):
+        if camera not in cams:
+            raise ParameterError("camera", camera, cam_allowed)
+    elif isinstance(camera, bool) or not isinstance(camera, numbers.Integral) or not -1 <= camera < model.ncam:
+        raise ParameterError("camera", camera, cam_allowed)
+    check_count("width", width, lo=1, hi=int(model.vis.global_.offwidth),
+                what="pixels (up to the model's offscreen buffer, <visual><global offwidth>)")
+    check_count("height", height, lo=1, hi=int(model.vis.global_.offheight),
+                what="pixels (up to the model's offscreen buffer, <visual><global offheight>)")
+    for name, x, hi in (("fps", fps, float(MAX_FPS)), ("time_scale", time_scale, None)):
+        if isinstance(x, bool):
+            raise ParameterError(name, x, "a finite number > 0 (not a boolean)")
+        check_finite_number(name, x, lo=0.0, lo_open=True, hi=hi)
+    if not isinstance(label, str):
+        raise ParameterError("label", label, "a string")
+    if before_render is not None and not callable(before_render):
+        raise ParameterError("before_render", before_render, "None or a function (model, data, scene) -> None")
+    if not isinstance(poster, bool):
+        raise ParameterError("poster", poster, "True or False")
+    try:
+        t = np.asarray(times, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError("times", times, "a 1-D array of finite, non-decreasing times [s]") from None
+    if t.ndim != 1 or len(t) == 0 or not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise ParameterError("times", f"array of shape {t.shape}" if t.ndim != 1 or len(t) == 0 else
+                             ("non-finite" if not np.all(np.isfinite(t)) else "decreasing"),
+                             "a 1-D array of at least one finite, non-decreasing time [s]")
+    try:
+        q = np.asarray(qpos, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError("qpos", qpos, f"an array of shape ({len(t)}, {model.nq})") from None
+    if q.ndim == 1 and model.nq == 1:
+        q = q[:, None]
+    if q.shape != (len(t), model.nq):
+        raise ParameterError("qpos", f"array of shape {q.shape}",
+                             f"shape ({len(t)}, {model.nq}): one row per time, one column per qpos of the model")
+    bad = ~np.all(np.isfinite(q), axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ParameterError("qpos", f"non-finite row {i} (t = {t[i]:.6g} s)", "finite positions at every time")
+    return t, q, check_video_path(path)
+
+
 def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, path: str | Path, *,
                   camera: str, time_scale: float = 1.0, label: str = "", width: int = WIDTH,
                   height: int = HEIGHT, fps: int = FPS, before_render=None, poster: bool = True) -> dict:
@@ -50,20 +137,32 @@ def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pa
             geom to the motor angle) before each frame is drawn.
     Returns:
         ``{"path": mp4, "poster": png, "frames": n}``.
+    Raises:
+        ParameterError: before anything is rendered, for a bad size (1 to the model's offscreen buffer),
+            fps (0, 240], time_scale (> 0; at most :data:`MAX_FRAMES` frames), camera (one of the
+            model's), times (finite, non-decreasing), qpos (finite, shape (len(times), nq)) or path (a
+            writable ``.mp4``; its folder is created).
     """
-    import mediapy
-
-    _use_bundled_ffmpeg(mediapy)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = mujoco.MjData(model)
+    from .errors import ParameterError
+    times, qpos, path = _check_render_args(model, times, qpos, path, camera, time_scale, label, width, height,
+                                           fps, before_render, poster)
     span = float(times[-1] - times[0])          # the frame stamp is in ms below 2 s of simulated time, else in s
     duration_video = span * time_scale
     nframes = max(2, int(round(duration_video * fps)) + 1)
+    if nframes > MAX_FRAMES:
+        raise ParameterError("time_scale", time_scale, f"a value giving at most {MAX_FRAMES} frames (here "
+                             f"{span:g} s simulated x time_scale x fps {fps:g} gives {nframes})")
+    import mediapy
+
+    _use_bundled_ffmpeg(mediapy)
+    data = mujoco.MjData(model)
     frame_times = times[0] + np.arange(nframes) / fps / time_scale
-    frames = []
-    with mujoco.Renderer(model, height=height, width=width) as renderer:
-        for ft in frame_times:
+    speed = "real time" if time_scale == 1 else f"{time_scale:g}x slow motion" if time_scale > 1 else f"{1 / time_scale:g}x fast"
+    poster_index = nframes * 2 // 3
+    kept = {}
+
+    def frames(renderer):           # streamed to the encoder: a long video does not sit in memory
+        for k, ft in enumerate(frame_times):
             i = min(int(np.searchsorted(times, ft)), len(times) - 1)
             data.qpos[:] = qpos[i]
             data.time = times[i]
@@ -72,13 +171,17 @@ def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pa
             if before_render is not None:
                 before_render(model, data, renderer.scene)
             img = renderer.render()
-            speed = "real time" if time_scale == 1 else f"{time_scale:g}x slow motion" if time_scale > 1 else f"{1 / time_scale:g}x fast"
             clock = f"{times[i] * 1e3:7.1f} ms" if span < 2.0 else f"{times[i]:7.2f} s"
-            frames.append(_stamp(img, f"{label}  t = {clock}  ({speed})"))
-    mediapy.write_video(str(path), frames, fps=fps)
-    out = {"path": str(path), "frames": len(frames)}
+            frame = _stamp(img, f"{label}  t = {clock}  ({speed})")
+            if k == poster_index:
+                kept["poster"] = frame
+            yield frame
+
+    with mujoco.Renderer(model, height=height, width=width) as renderer:
+        mediapy.write_video(str(path), frames(renderer), fps=fps)
+    out = {"path": str(path), "frames": nframes}
     if poster:
         ppath = path.with_suffix(".poster.png")     # never an experiment's figure (<stem>.png)
-        mediapy.write_image(str(ppath), frames[len(frames) * 2 // 3])
+        mediapy.write_image(str(ppath), kept["poster"])
         out["poster"] = str(ppath)
     return out

@@ -111,15 +111,26 @@ def select(experiments, *, quick: bool = False, only: str | None = None) -> list
         only: comma-separated :func:`fnmatch.fnmatch` patterns on experiment ids
             (``"rectangular.*,*.crossval"``); None keeps all.
     """
+    if not isinstance(quick, bool):
+        raise ParameterError("quick", quick, "True or False")
     exps = sorted(experiments, key=lambda e: e.id)
     if quick:
         exps = [e for e in exps if e.quick]
     if only is not None:
-        pats = [p.strip() for p in only.split(",") if p.strip()]
-        if not pats:            # an empty selection is a mistake, not "everything"
-            raise ParameterError("--only", only, "comma-separated patterns of experiment ids, e.g. 'revolute.*'")
+        pats = _patterns(only)
         exps = [e for e in exps if any(fnmatch.fnmatchcase(e.id, p) for p in pats)]
     return exps
+
+
+def _patterns(only) -> list[str]:
+    """The non-empty comma-separated patterns of ``only`` (a string), else ParameterError."""
+    if not isinstance(only, str):
+        raise ParameterError("--only", only,
+                             "a string of comma-separated patterns of experiment ids, e.g. 'revolute.*'")
+    pats = [p.strip() for p in only.split(",") if p.strip()]
+    if not pats:            # an empty selection is a mistake, not "everything"
+        raise ParameterError("--only", only, "comma-separated patterns of experiment ids, e.g. 'revolute.*'")
+    return pats
 
 
 def _ensure_ffmpeg() -> None:
@@ -1197,23 +1208,38 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
     Returns:
         The ``results.json`` document (``doc["summary"]["crashed"]`` lists crashed experiments).
     Raises:
-        ParameterError: ``jobs`` < 1, or the selection is empty.
+        ParameterError: ``jobs`` not a whole number >= 1; ``quick`` / ``video`` / ``progress`` not a bool;
+            the selection is empty, or one of the ``only`` patterns matches no experiment; ``out_dir``
+            empty, a file, or not writable.
     """
+    from .cli import _writable_dir
+    from .errors import check_count
     t0 = time.perf_counter()
     t_start = time.time()
-    jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
-    if jobs < 1:
-        raise ParameterError("jobs", jobs, "an integer >= 1")
+    jobs = (os.cpu_count() or 1) if jobs is None else check_count("jobs", jobs, lo=1, what="worker processes")
+    for name, flag in (("quick", quick), ("video", video), ("progress", progress)):
+        if not isinstance(flag, bool):
+            raise ParameterError(name, flag, "True or False")
+    if browser is not None and not isinstance(browser, bool):
+        raise ParameterError("browser", browser, "None (when Chromium is installed), True or False")
+    if not isinstance(out_dir, (str, os.PathLike)) or not str(out_dir).strip():
+        raise ParameterError("out_dir", out_dir, "a non-empty directory path (an empty one is the current directory)")
+    pats = None if only is None else _patterns(only)
     import_errors = load_systems()
     exps = select(registry.EXPERIMENTS.values(), quick=quick, only=only)
-    if not exps and not import_errors:
+    if not import_errors:       # (a pattern for a system that failed to import: that crash is reported)
         pool = select(registry.EXPERIMENTS.values(), quick=quick)
         have = ", ".join(sorted(e.id for e in pool)) or "none registered"
-        raise ParameterError("only" if only else "quick", only if only else quick,
-                             f"a selection matching at least one {'quick ' if quick else ''}experiment id "
-                             f"({'quick' if quick else 'registered'}: {have})")
+        allowed = (f"a selection matching at least one {'quick ' if quick else ''}experiment id "
+                   f"({'quick' if quick else 'registered'}: {have})")
+        if not exps:
+            raise ParameterError("only" if only else "quick", only if only else quick, allowed)
+        for pat in pats or ():  # one pattern matching nothing is a typo, not silently nothing
+            if not any(fnmatch.fnmatchcase(e.id, pat) for e in pool):
+                raise ParameterError("only", pat, "patterns each matching at least one "
+                                     + allowed.removeprefix("a selection matching at least one "))
+    _writable_dir("out_dir", str(out_dir), "the report")
     out_dir = Path(out_dir).resolve()
-    out_dir.mkdir(parents=True, exist_ok=True)
     for name in ("results.json", "report.md", "index.html", "screenshot.png"):
         with contextlib.suppress(FileNotFoundError):
             (out_dir / name).unlink()
@@ -1262,6 +1288,9 @@ def main(args: argparse.Namespace) -> int:
     try:
         doc = reproduce(args.out, quick=args.quick, only=args.only, jobs=args.jobs, video=args.video)
     except ParameterError as exc:
+        option = {"only": "--only", "jobs": "--jobs", "quick": "--quick", "out_dir": "--out"}.get(exc.name)
+        if option is not None:          # the option's name, as the user typed it
+            exc = ParameterError(option, exc.value, exc.allowed)
         print(f"mjarm reproduce: {exc}", file=sys.stderr)
         return 2
     s = doc["summary"]

@@ -44,12 +44,31 @@ class Comparison:
     KINDS = ("equal", "at_most", "at_least")
 
     def __post_init__(self):
+        from .errors import ParameterError
         if self.kind not in self.KINDS:
-            from .errors import ParameterError
             raise ParameterError("kind", self.kind, " | ".join(self.KINDS))
-        if self.kind != "equal" and not isinstance(self.source_value, (int, float)):
-            from .errors import ParameterError
+        if self.kind != "equal" and not _is_number(self.source_value):
             raise ParameterError("source_value", self.source_value, f"a number for kind {self.kind!r}")
+        for name in ("rtol", "atol"):       # a NaN or negative tolerance was silently no tolerance
+            tol = getattr(self, name)
+            if tol is not None and not (_is_number(tol) and 0.0 <= tol < math.inf):
+                raise ParameterError(name, tol, "None or a finite number >= 0")
+        sv = self.source_value
+        if type(sv).__name__ == "ndarray" and getattr(sv, "ndim", None) == 1:
+            sv = self.source_value = tuple(sv.tolist())         # a band as an array: judged as a band
+        if isinstance(sv, (list, tuple)):
+            if not (len(sv) == 2 and all(_is_number(x) and math.isfinite(x) for x in sv) and sv[0] <= sv[1]):
+                raise ParameterError("source_value", sv, "a band (lo, hi) of two finite numbers with lo <= hi")
+        elif _is_number(sv):
+            if not math.isfinite(sv):
+                raise ParameterError("source_value", sv, "a finite number, a band (lo, hi) or a text")
+        elif not isinstance(sv, str):       # a bool was compared as 0 / 1, None never
+            raise ParameterError("source_value", sv, "a finite number, a band (lo, hi) or a text")
+        if not isinstance(sv, str):         # a number to compare with: mjarm's values are numbers too
+            for name in ("value", "value_text_params"):
+                v = getattr(self, name)
+                if v is not None and not _is_number(v):
+                    raise ParameterError(name, v, "None or a number (the source value is a number or a band)")
         if not self.status:
             self.status = self.judge()
 
@@ -63,7 +82,7 @@ class Comparison:
             tlo = max(self.rtol * abs(lo) if self.rtol is not None else 0.0, self.atol or 0.0)
             thi = max(self.rtol * abs(hi) if self.rtol is not None else 0.0, self.atol or 0.0)
             return lo - tlo <= self.value <= hi + thi
-        if not isinstance(sv, (int, float)) or self.value is None:
+        if not _is_number(sv) or self.value is None:
             return None
         if not math.isfinite(self.value):
             return False
@@ -102,7 +121,7 @@ class Comparison:
     def miss(self) -> str:
         """How far the value is from the source value (for the report's mismatch lines)."""
         sv, v = self.source_value, self.value
-        if isinstance(sv, (int, float)) and isinstance(v, (int, float)) and sv != 0:
+        if _is_number(sv) and _is_number(v) and sv != 0:
             return f"{v - sv:+.4g} {self.unit} ({(v - sv) / abs(sv):+.2%})"
         return f"{v!r} vs {sv!r}"
 
@@ -135,10 +154,20 @@ class ExperimentResult:
     notes: list[str] = dataclasses.field(default_factory=list)
 
     def add(self, c: Comparison) -> Comparison:
+        if not isinstance(c, Comparison):       # else as_json fails later, far from the cause
+            from .errors import ParameterError
+            raise ParameterError("c", c, "a Comparison")
         self.comparisons.append(c)
         return c
 
     def figure(self, path, caption: str) -> None:
+        import os
+
+        from .errors import ParameterError
+        if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
+            raise ParameterError("path", path, "the path of the figure file (a non-empty str or Path)")
+        if not isinstance(caption, str):
+            raise ParameterError("caption", caption, "a string")
         self.figures.append({"path": str(path), "caption": caption})
 
     def as_json(self) -> dict:
@@ -148,6 +177,12 @@ class ExperimentResult:
                 "videos": self.videos, "runtime_s": self.runtime_s, "notes": self.notes}
 
 
+def _is_number(x) -> bool:
+    """A real number (Python or numpy), not a boolean."""
+    import numbers
+    return isinstance(x, numbers.Real) and not isinstance(x, bool) and type(x).__name__ not in ("bool_", "bool")
+
+
 def _finite_or_none(v):
     if isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isfinite(v):
         return None
@@ -155,15 +190,25 @@ def _finite_or_none(v):
 
 
 def _jsonable(x):
+    import os
+
     import numpy as np
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [_jsonable(v) for v in x]
+    if isinstance(x, (set, frozenset)):     # no order of its own: sorted where the items allow it
+        items = [_jsonable(v) for v in x]
+        try:
+            return sorted(items)
+        except TypeError:
+            return sorted(items, key=repr)
     if isinstance(x, np.ndarray):
         return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, np.integer)):
-        return _jsonable(x.item())          # a numpy NaN becomes null like a Python one
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return _jsonable(x.item())          # a numpy NaN becomes null like a Python one; np.bool_ a bool
+    if isinstance(x, os.PathLike):
+        return os.fspath(x)
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x

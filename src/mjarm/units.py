@@ -17,13 +17,3 @@ OZINS2_KGM2 = OZF_N * IN_M       # inertia: 1 oz·in·s² = 7.0615518e-3 kg·m²
 OZINS_NMS = OZF_N * IN_M         # rotary damping: 1 oz·in·s/rad = 7.0615518e-3 N·m·s/rad
 OZIN_PER_A_NM_PER_A = OZIN_NM    # torque constant: 1 oz·in/A = 7.0615518e-3 N·m/A
 INPS2_MPS2 = IN_M                # acceleration: 1 in/s² = 0.0254 m/s²
-
-
-def inch_to_m(x):
-    """Length, in → m."""
-    return x * IN_M
-
-
-def m_to_inch(x):
-    """Length, m → in."""
-    return x / IN_M
