@@ -408,3 +408,29 @@ def test_cli_bench_names_the_system_option(capsys):
     assert main(["bench", "--system", "nosuch"]) == 2
     err = _err(capsys)
     assert "--system" in err and "one of" in err
+
+
+def test_reproduce_does_not_delete_a_report_md_that_is_not_an_earlier_report(tmp_path, capsys):
+    """``--out .`` in a project with its own report.md used to delete it; a folder holding an earlier
+    mjarm report (its results.json schema) is still replaced."""
+    from mjarm import report
+    (tmp_path / "report.md").write_text("my notes")
+    assert main(["reproduce", "--only", "flexible.hydraulic_step", "--no-video", "--out", str(tmp_path)]) == 2
+    err = _err(capsys)
+    assert "--out" in err and "report.md" in err and "earlier mjarm report" in err
+    assert (tmp_path / "report.md").read_text() == "my notes"
+    (tmp_path / "results.json").write_text('{"schema": "mjarm-results/1"}')
+    report._check_report_folder(tmp_path)            # an earlier report: accepted
+    (tmp_path / "results.json").write_text('{"schema": "other"}')
+    with pytest.raises(ParameterError, match="out_dir"):
+        report._check_report_folder(tmp_path)
+    report._check_report_folder(tmp_path / "new")     # a folder that does not exist yet
+
+
+def test_sweep_option_errors_name_the_option(capsys):
+    """The sweep's --option goes through parse_assignments too; its errors used to say --set."""
+    base = ["sweep", "rectangular", "--grid", "Kt=12:15:2", "--metric", "move_time_s"]
+    for extra, shown in ((["--option", "duration"], "'duration'"),
+                         (["--option", "duration=0.1", "--option", "duration=0.2"], "'duration=0.2'")):
+        assert main(base + extra) == 2
+        assert f"invalid parameter --option={shown}" in _err(capsys)

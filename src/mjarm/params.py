@@ -230,18 +230,19 @@ class ParamSet(Mapping):
         return out
 
 
-def parse_assignments(items: list[str] | None) -> dict[str, float]:
-    """Parse ``["NAME=VALUE", ...]`` (CLI ``--set``) into a dict; malformed items raise ParameterError."""
+def parse_assignments(items: list[str] | None, *, option: str = "--set") -> dict[str, float]:
+    """Parse ``["NAME=VALUE", ...]`` (CLI ``--set``, or the ``option`` named in errors, e.g. the sweep's
+    ``--option``) into a dict; malformed items raise ParameterError."""
     out: dict[str, float] = {}
     if isinstance(items, str):      # one "NAME=VALUE", not a list of its characters
         items = [items]
     for item in items or []:
         if not isinstance(item, str) or "=" not in item or not item.partition("=")[0].strip():
-            raise ParameterError("--set", item, "NAME=VALUE (a name, '=', a number)")
+            raise ParameterError(option, item, "NAME=VALUE (a name, '=', a number)")
         k, _, val = item.partition("=")
         k = k.strip()
         if k in out:                # two values for one name: neither silently wins
-            raise ParameterError("--set", item, f"each NAME once ({k} is already set to {out[k]:g})")
+            raise ParameterError(option, item, f"each NAME once ({k} is already set to {out[k]:g})")
         try:
             out[k] = float(val.strip())      # range and finiteness are checked by Param.with_value
         except ValueError:

@@ -1191,6 +1191,26 @@ def check_page(index_html: str | Path, *, screenshot: str | Path | None = None, 
 # the API and the CLI
 # --------------------------------------------------------------------------------------------------
 
+#: the report's own top-level files, replaced by every run (the experiments write into per-system folders)
+REPORT_FILES = ("results.json", "report.md", "index.html", "screenshot.png")
+
+
+def _check_report_folder(out_dir: Path) -> None:
+    """Refuse a folder whose report-named files are not an earlier report's: ``--out .`` in a project
+    with its own ``report.md`` would otherwise delete it.  An earlier report is recognised by its
+    ``results.json`` (schema ``mjarm-results/...``)."""
+    present = [n for n in REPORT_FILES if (out_dir / n).exists()]
+    if not present:
+        return
+    try:
+        schema = json.loads((out_dir / "results.json").read_text()).get("schema", "")
+    except (OSError, ValueError, AttributeError):
+        schema = ""
+    if not str(schema).startswith("mjarm-results/"):
+        raise ParameterError("out_dir", str(out_dir), f"a new folder, or one holding an earlier mjarm report (this one "
+                             f"holds {', '.join(present)} without an mjarm results.json; the report would replace them)")
+
+
 def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str | None = None,
               jobs: int | None = None, video: bool = True, progress: bool = True,
               browser: bool | None = None) -> dict:
@@ -1240,7 +1260,8 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
                                      + allowed.removeprefix("a selection matching at least one "))
     _writable_dir("out_dir", str(out_dir), "the report")
     out_dir = Path(out_dir).resolve()
-    for name in ("results.json", "report.md", "index.html", "screenshot.png"):
+    _check_report_folder(out_dir)
+    for name in REPORT_FILES:
         with contextlib.suppress(FileNotFoundError):
             (out_dir / name).unlink()
     runs = _run_pool(exps, out_dir, quick=quick, video=video, jobs=jobs, progress=progress) if exps else {}

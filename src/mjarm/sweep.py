@@ -1172,7 +1172,7 @@ def main(args) -> int:
         args.params = getattr(ad, "DEFAULT_PARAMS", "as-run")
     base = ad.base(args.params, sets)
     design = design_from_args(args, ad, base)
-    options = parse_assignments(args.option)
+    options = parse_assignments(args.option, option="--option")
     metrics = args.metric or None
     for k, v in options.items():        # the CLI's own rule: an option the chosen metrics never read is refused
         if k.startswith("cl_") and "critical_load" not in (metrics or getattr(ad, "DEFAULT_METRICS", ())):
