@@ -328,3 +328,9 @@ def test_the_batch_searches_and_moves_refuse_what_would_hang_or_return_nothing()
     from mjarm.batch import BatchDCMotorDrive
     with pytest.raises(ParameterError, match="voltage_scale"):
         BatchDCMotorDrive(R.build(R.AS_RUN).model, R.ACTUATORS, 0.0, nsim=2)
+
+
+def test_render_run_refuses_a_negative_exaggeration():
+    """exaggerate=-1 silently mirrored the bending through the API (the CLI refused it)."""
+    with pytest.raises(ParameterError, match="exaggerate"):
+        fx.render_run(0.0, None, "/tmp/never.mp4", exaggerate=-1.0)

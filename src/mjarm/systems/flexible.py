@@ -42,6 +42,7 @@ SOURCE = "seed 002 (single-link flexible manipulator, ERLS model, electrohydraul
 S = "seed 002"
 LOADS = (0.0, 2.115, 4.233)
 LOAD_MAX_KG = 20.0      # the largest tip payload any entry point accepts (about 5x the thesis' largest)
+EXAGGERATE_MAX = 50.0   # the largest bending exaggeration of a video (visual only; a bound, not physics)
 DURATION_MAX_S = 60.0   # the longest simulated time any entry point accepts (12x the program's FINTIM, 5 s)
 GAINS = ((2.0, 1.0), (4.0, 4.0), (8.0, 16.0))   # Table 3 (case 2 row lost in the OCR; Kp = Kv²/4)
 G_PHYS = 9.80665
@@ -1805,7 +1806,7 @@ def run(args: argparse.Namespace) -> dict:
         raise ParameterError("--video", video, "only with --model physical (the thesis model has no geometry to render)")
     if exag_given is not None and video is None:
         raise ParameterError("--exaggerate", exag_given, "only with --video FILE (it scales the rendered bending)")
-    exag = check_finite_number("--exaggerate", 1.0 if exag_given is None else exag_given, lo=0.0, hi=50.0)
+    exag = check_finite_number("--exaggerate", 1.0 if exag_given is None else exag_given, lo=0.0, hi=EXAGGERATE_MAX)
     sets = parse_assignments(getattr(args, "set", None))
     t1, prog = assign_to_sets(sets, TABLE1, PROGRAM)
     refuse_override(prog, PROGRAM, "FINTIM", "the listing's run length, which a run takes from --duration")
@@ -1867,6 +1868,7 @@ def render_run(load, pr: PhysicalRun, path, *, exaggerate: float = 1.0) -> dict:
     """Video of a physical run; flex joint angles multiplied by ``exaggerate`` (visual only)."""
     from ..render import render_states
     from ..models import compile_spec, load_spec
+    exaggerate = check_finite_number("exaggerate", exaggerate, lo=0.0, hi=EXAGGERATE_MAX)   # < 0 mirrors
     spec = set_payload(load_spec("flexible_link"), load)
     model = compile_spec(spec)
     q = pr.qpos.copy()
