@@ -1757,7 +1757,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a Table 1 or App. B program constant (units as printed; see mjarm params flexible), "
                         "e.g. --set PS=2.0e7; the thesis model takes all of them, the physical arm its beam, rotor "
-                        "and hydraulics; repeatable")
+                        "and hydraulics; repeatable, each NAME once")
     p.add_argument("--model", choices=("thesis", "physical"), default="thesis")
     p.add_argument("--controller", choices=("thesis", "shaped"), default="thesis")
     p.add_argument("--saturate", action="store_true",

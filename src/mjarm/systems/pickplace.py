@@ -1281,7 +1281,7 @@ def add_run_arguments(parser) -> None:
                         help="gear ratio(s) for --drive motor: one for all joints or θ,α,β (default 210,671,425, E001-14)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override a parameter of the plant and the controllers' model, a gain or a motor constant "
-                             "(source units; see mjarm params pickplace), e.g. --set Kp_pd=60; repeatable")
+                             "(source units; see mjarm params pickplace), e.g. --set Kp_pd=60; repeatable, each NAME once")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--plots", default=None, metavar="DIR", help="write position/velocity (and estimate) plots")
     parser.add_argument("--video", default=None, metavar="FILE", help="render the run to an mp4 (OSMesa)")

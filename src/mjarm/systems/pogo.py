@@ -1222,7 +1222,7 @@ def add_run_arguments(parser) -> None:
     parser.add_argument("--ideal-sensors", action="store_true", help="closed loop with true states (no sensor models)")
     parser.add_argument("--params", default="as-run", help="as-run (appendix A2, default) | published (text)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a parameter in the source's units (e.g. --set Rm=2.2; see mjarm params pogo); repeatable")
+                        help="override a parameter in the source's units (e.g. --set Rm=2.2; see mjarm params pogo); repeatable, each NAME once")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--plots", default=None, metavar="DIR", help="write the time-history plot here")
     parser.add_argument("--video", default=None, metavar="FILE", help="render the run to an mp4 (OSMesa)")

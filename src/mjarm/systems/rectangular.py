@@ -470,7 +470,7 @@ def _add_common(parser, *, with_load: bool = True) -> None:
         parser.add_argument("--load", default=0.0, help="payload [oz·s²/in] (thesis 'LOAD')")
     parser.add_argument("--gravity", action="store_true", help="include gravity on the z axis (App. E)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable")
+                        help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable, each NAME once")
     parser.add_argument("--params", default="as-run", help="as-run (App. C-F, default) | published (text)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--step", default=None, help="commanded RX,RY,RZ in inches (default 1,1,1)")

@@ -1259,7 +1259,7 @@ def _add_common(parser, *, with_load: bool = True) -> None:
         parser.add_argument("--load", default=0.0, help="payload at the end of link 3 [oz·s²/in] (LOAD)")
     parser.add_argument("--gravity", action="store_true", help="include gravity (App. J-K)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable")
+                        help="override a parameter in thesis units (e.g. --set Kt=15.84); repeatable, each NAME once")
     parser.add_argument("--params", default=DEFAULT_SET, help="published (text, default: the figures came from it) | as-run (listing as printed; reference only)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--step", default=None, help="signed step commands r1,r2,r3 in rad (default 1,1,1)")
