@@ -258,7 +258,7 @@ def _hermite_cantilever_frequencies(EI, rhoA, L, tip_mass_matrix, n_el=40, n=3):
 
 
 FE_FREQ_RTOL = 1e-5    # 40 Hermite elements against the frequency equation (measured 6e-7 on f3)
-FE_DROP_ATOL = 1e-5    # the offset's relative frequency drop, the two computations (measured 1e-8)
+FE_DROP_ATOL = 1e-5    # the offset's relative frequency drop, the two computations (measured 3e-8)
 
 
 def test_the_offset_matters_at_the_issues_tolerance():
