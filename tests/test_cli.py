@@ -78,7 +78,7 @@ def test_sweep_refuses_bad_designs_before_running(argv, option, tmp_path, capsys
      "0 or 1 (a flag)"),
     (["run", "revolute", "--set", "d23_sin=0.5", "--duration", "0.05"], "d23_sin", "0 or 1 (a flag)"),
     (["run", "pogo", "--set", "nbits=8.5", "--duration", "0.2"], "nbits", "a whole number in [1, 24]"),
-    (["run", "agv", "--set", "N_samples=2.5", "--duration", "0.1"], "N_samples", "a whole number in [1, inf]"),
+    (["run", "agv", "--set", "N_samples=2.5", "--duration", "0.1"], "N_samples", "a whole number in [1, inf)"),
 ])
 def test_flags_and_counts_take_whole_values_only(argv, name, allowed, capsys):
     assert main(argv) == 2

@@ -62,7 +62,7 @@ def test_spread_parsing():
 def test_a_factor_range_outside_its_parameter_range_is_refused_before_any_run(tmp_path):
     """R from −1: the design is refused up front, naming the parameter and its allowed range (no rows)."""
     d = S.Design("grid", (S.Factor("Kt", 14.4, 15.0, 2), S.Factor("R", -1.0, 0.91, 2)))
-    with pytest.raises(ParameterError, match=r"R=-1\.0: allowed a finite number in \(0\.0, inf\]"):
+    with pytest.raises(ParameterError, match=r"R=-1\.0: allowed a finite number in \(0\.0, inf\)"):
         S.run_sweep("rectangular", d, out_dir=tmp_path, metrics=["move_time_s"], options=FAST, progress=False,
                     plots=False)
     assert not (tmp_path / "results.parquet").exists()

@@ -46,9 +46,9 @@ class NonFiniteStateError(MjarmError, FloatingPointError):
 def check_finite_number(name: str, value, *, lo: float | None = None, hi: float | None = None,
                         lo_open: bool = False) -> float:
     """Return ``float(value)`` or raise :class:`ParameterError` naming ``name`` and the range."""
-    lo_s = "-inf" if lo is None else repr(lo)
-    hi_s = "inf" if hi is None else repr(hi)
-    allowed = f"a finite number in {'(' if lo_open else '['}{lo_s}, {hi_s}]"
+    lo_s = "(-inf" if lo is None else f"{'(' if lo_open else '['}{lo!r}"    # an infinite end is open
+    hi_s = "inf)" if hi is None else f"{hi!r}]"
+    allowed = f"a finite number in {lo_s}, {hi_s}"
     try:
         x = float(value)
     except (TypeError, ValueError):

@@ -70,9 +70,9 @@ class Param:
             raise ParameterError(self.name, value, f"a number in {self.unit} (a boolean is taken only by a flag)")
         v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open)
         if self.integer and not v.is_integer():
-            lo = "-inf" if self.lo is None else f"{self.lo:g}"
-            hi = "inf" if self.hi is None else f"{self.hi:g}"
-            allowed = "0 or 1 (a flag)" if self.unit == "flag" else f"a whole number in [{lo}, {hi}]"
+            lo = "(-inf" if self.lo is None else f"[{self.lo:g}"      # an infinite end is open
+            hi = "inf)" if self.hi is None else f"{self.hi:g}]"
+            allowed = "0 or 1 (a flag)" if self.unit == "flag" else f"a whole number in {lo}, {hi}"
             raise ParameterError(self.name, value, allowed)
         return v
 
