@@ -157,11 +157,11 @@ def test_numpy_source_values_are_judged_not_silently_mismatched():
 def test_experiment_result_refuses_what_it_cannot_write():
     from mjarm.results import ExperimentResult
     r = ExperimentResult("a.b", "a", "t", "r")
-    with pytest.raises(ParameterError, match="c"):
+    with pytest.raises(ParameterError, match=r"parameter c="):
         r.add({"id": 1})
-    with pytest.raises(ParameterError, match="path"):
+    with pytest.raises(ParameterError, match=r"parameter path="):
         r.figure(None, "caption")
-    with pytest.raises(ParameterError, match="caption"):
+    with pytest.raises(ParameterError, match=r"parameter caption="):
         r.figure("x.png", None)
 
 
@@ -188,7 +188,7 @@ def test_experiment_registration_refuses_bad_names_and_settings(kw, name):
     args = dict(system="zz_infra", name="e", title="t", reproduces="r", source="s")
     args.update(kw)
     before = dict(registry.EXPERIMENTS)
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=rf"parameter {name}="):
         registry.experiment(**args)(_f)
     assert registry.EXPERIMENTS == before
 
@@ -251,7 +251,7 @@ def test_save_writes_png_files_only(tmp_path, rel):
     from mjarm import plots
     (tmp_path / "afile").write_text("")
     fig, _ = plots.new_figure()
-    with pytest.raises(ParameterError, match="path"):
+    with pytest.raises(ParameterError, match=r"parameter path="):
         plots.save(fig, tmp_path / rel if rel else "")
     assert not plt.fignum_exists(fig.number)                 # closed anyway
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]

@@ -152,7 +152,7 @@ def _best(fn, repeats=3):
 DEFAULT_STEPS = 20000      # the rectangular detail's step count: 0.2 s simulated at 10 µs
 
 
-STEPS_RANGE = (100, 10_000_000)
+STEPS_RANGE = (100, 10_000_000)   # the detail's step count: >= 100 for a timing above the clock's noise, <= 1e7 (100 s simulated at 10 µs)
 
 
 def _check_steps(steps, name: str = "steps") -> int:

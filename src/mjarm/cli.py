@@ -19,7 +19,7 @@ import json
 import re
 import sys
 
-from .errors import MjarmError, NonFiniteStateError, ParameterError
+from .errors import MjarmError, NonFiniteStateError, ParameterError, check_output_file, check_writable_dir
 from .results import jsonable
 
 
@@ -84,44 +84,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _writable_dir(option: str, path: str, what: str, shown: str | None = None) -> None:
-    """Create ``path`` (with parents) if needed and check it is a writable directory, else ParameterError."""
-    import tempfile
-    from pathlib import Path
-    shown = str(path) if shown is None else shown
-    if not str(path).strip():
-        raise ParameterError(option, shown, f"a non-empty path of {what}")
-    d = Path(path)
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ParameterError(option, shown, f"a path where {what} can be created ({exc.strerror})") from None
-    if not d.is_dir():
-        raise ParameterError(option, shown, f"a directory for {what}, not a file")
-    try:                                    # a real write: as root, os.access says yes even on /proc
-        with tempfile.TemporaryFile(dir=d):
-            pass
-    except OSError as exc:
-        raise ParameterError(option, shown, f"a writable directory for {what} ({exc.strerror})") from None
-
-
 def _check_output_paths(args) -> None:
     """Refuse unwritable or empty output paths before any simulation runs (``--plots DIR``,
     ``--video FILE``, ``--out DIR``), instead of failing with a traceback after it."""
-    from pathlib import Path
     for option, attr, what in (("--plots", "plots", "the plots"), ("--out", "out", "the output")):
         val = getattr(args, attr, None)
         if isinstance(val, str):
-            _writable_dir(option, val, what)
+            check_writable_dir(option, val, what)
     video = getattr(args, "video", None)
     if isinstance(video, str):          # reproduce's --no-video is a flag of the same name
-        if not str(video).strip() or Path(video).name in ("", ".", ".."):
-            raise ParameterError("--video", video, "a file path such as out/move.mp4")
-        if Path(video).is_dir():
-            raise ParameterError("--video", video, "a file path, not a directory")
-        if Path(video).suffix.lower() != ".mp4":    # else ffmpeg fails after the whole run
-            raise ParameterError("--video", video, "a file path ending in .mp4 (the videos are H.264 mp4)")
-        _writable_dir("--video", str(Path(video).parent), "the video's folder", shown=str(video))
+        from .render import VIDEO_SUFFIX
+        check_output_file("--video", video, VIDEO_SUFFIX, "H.264 video")   # else ffmpeg fails after the run
 
 
 def _print(out: dict, as_json: bool, summary) -> None:

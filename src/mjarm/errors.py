@@ -6,6 +6,9 @@ exit code 2.
 from __future__ import annotations
 
 import math
+import os
+import tempfile
+from pathlib import Path
 
 
 class MjarmError(Exception):
@@ -43,12 +46,18 @@ class NonFiniteStateError(MjarmError, FloatingPointError):
         super().__init__(f"{system}: state became non-finite at t = {time_s:.6g} s in {where}")
 
 
+def range_text(lo, hi, lo_open: bool = False, fmt=repr) -> str:
+    """``[lo, hi]`` as an allowed range reads: ``(`` for an open or infinite lower end, ``)`` for an
+    infinite upper end (inf itself is never allowed); None is infinite."""
+    lo_s = "(-inf" if lo is None else f"{'(' if lo_open else '['}{fmt(lo)}"
+    hi_s = "inf)" if hi is None else f"{fmt(hi)}]"
+    return f"{lo_s}, {hi_s}"
+
+
 def check_finite_number(name: str, value, *, lo: float | None = None, hi: float | None = None,
                         lo_open: bool = False) -> float:
     """Return ``float(value)`` or raise :class:`ParameterError` naming ``name`` and the range."""
-    lo_s = "(-inf" if lo is None else f"{'(' if lo_open else '['}{lo!r}"    # an infinite end is open
-    hi_s = "inf)" if hi is None else f"{hi!r}]"
-    allowed = f"a finite number in {lo_s}, {hi_s}"
+    allowed = f"a finite number in {range_text(lo, hi, lo_open, repr)}"
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -72,3 +81,40 @@ def check_count(name: str, value, *, lo: int = 1, hi: int | None = None, what: s
         raise ParameterError(name, value, f"a whole number{' of ' + what if what else ''} {rng}")
     return int(value)
 
+
+
+def check_writable_dir(name: str, path, what: str, shown: str | None = None) -> Path:
+    """``Path(path)``, created with its parents if needed, if it is a writable directory; else
+    :class:`ParameterError` naming ``name`` (``what``: what goes there, for the message)."""
+    shown = str(path) if shown is None else shown
+    if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
+        raise ParameterError(name, shown, f"a non-empty path of {what}")
+    d = Path(path)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError(name, shown, f"a path where {what} can be created ({exc.strerror})") from None
+    if not d.is_dir():
+        raise ParameterError(name, shown, f"a directory for {what}, not a file")
+    try:                                    # a real write: as root, os.access says yes even on /proc
+        with tempfile.TemporaryFile(dir=d):
+            pass
+    except OSError as exc:
+        raise ParameterError(name, shown, f"a writable directory for {what} ({exc.strerror})") from None
+    return d
+
+
+def check_output_file(name: str, path, suffix: str, what: str) -> Path:
+    """``Path(path)`` if a ``suffix`` file (e.g. ".mp4"; ``what``: "video") can be written there: a file path, not a
+    directory, in a folder that exists or can be created and is writable (it is created); else
+    :class:`ParameterError` naming ``name``."""
+    allowed = f"a file path ending in {suffix} (a {what})"
+    if not isinstance(path, (str, os.PathLike)) or not str(path).strip() or Path(path).name in ("", ".", ".."):
+        raise ParameterError(name, path, allowed)
+    p = Path(path)
+    if p.is_dir():
+        raise ParameterError(name, str(path), allowed + ", not a directory")
+    if p.suffix.lower() != suffix:
+        raise ParameterError(name, str(path), allowed)
+    check_writable_dir(name, p.parent, f"the {what}'s folder", shown=str(path))
+    return p

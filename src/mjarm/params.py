@@ -15,7 +15,7 @@ import dataclasses
 import math
 from collections.abc import Iterator, Mapping
 
-from .errors import ParameterError, UnknownParameterError, check_finite_number
+from .errors import ParameterError, UnknownParameterError, check_finite_number, range_text
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,8 +56,10 @@ class Param:
                 raise ParameterError(f"{self.name} ({bound})", b, "None or a number")
         if self.lo is not None and self.hi is not None and self.lo > self.hi:
             raise ParameterError(f"{self.name} (lo, hi)", (self.lo, self.hi), "a range with lo <= hi")
-        check_finite_number(f"{self.name} (to_si)", self.to_si, lo=0.0, lo_open=True)
-        self._validated(self.value)
+        # the one validation of a value, whether from a table, replace() or --set; stored as floats
+        object.__setattr__(self, "to_si", check_finite_number(f"{self.name} (to_si)", self.to_si, lo=0.0,
+                                                              lo_open=True))
+        object.__setattr__(self, "value", self._validated(self.value))
 
     @property
     def si(self) -> float:
@@ -70,15 +72,15 @@ class Param:
             raise ParameterError(self.name, value, f"a number in {self.unit} (a boolean is taken only by a flag)")
         v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open)
         if self.integer and not v.is_integer():
-            lo = "(-inf" if self.lo is None else f"[{self.lo:g}"      # an infinite end is open
-            hi = "inf)" if self.hi is None else f"{self.hi:g}]"
-            allowed = "0 or 1 (a flag)" if self.unit == "flag" else f"a whole number in {lo}, {hi}"
+            allowed = "0 or 1 (a flag)" if self.unit == "flag" else \
+                f"a whole number in {range_text(self.lo, self.hi, self.lo_open, lambda x: f'{x:g}')}"
             raise ParameterError(self.name, value, allowed)
         return v
 
     def with_value(self, value) -> "Param":
-        """A copy with a new (validated) value in source units (True / False only for a flag)."""
-        return dataclasses.replace(self, value=self._validated(value))
+        """A copy with a new value in source units, validated by ``__post_init__`` (True / False only for
+        a flag)."""
+        return dataclasses.replace(self, value=value)
 
     def as_dict(self) -> dict:
         return {"value": self.value, "unit": self.unit, "si": self.si, "si_unit": self.si_unit,
@@ -101,8 +103,6 @@ def P(name, value, unit, to_si, si_unit, source, note="", *, lo=0.0, hi=None, lo
         integer = unit in _WHOLE_UNITS
     if unit == "flag":
         lo, hi = 0.0, 1.0
-    value = check_finite_number(name, value) if not _is_bool(value) else float(value)
-    to_si = check_finite_number(f"{name} (to_si)", to_si, lo=0.0, lo_open=True)
     return Param(name, value, unit, to_si, si_unit, source, note, lo, hi, lo_open, integer)
 
 
@@ -130,7 +130,7 @@ class ParamSet(Mapping):
     def __init__(self, name: str, params: Mapping[str, Param] | list[Param], *, description: str = ""):
         if isinstance(params, Mapping):
             for k, p in params.items():
-                if not isinstance(p, Param) or k != p.name:
+                if getattr(p, "name", None) != k:          # is a Param: checked in the loop below
                     raise ParameterError(f"params[{k!r}]", p, f"a Param named {k!r}")
             items = list(params.values())
         else:

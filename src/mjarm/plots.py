@@ -5,6 +5,7 @@ the Agg backend (headless).  Systems call :func:`new_figure` and :func:`save`.
 """
 from __future__ import annotations
 
+import numbers
 from pathlib import Path
 
 import matplotlib
@@ -30,14 +31,12 @@ COLORS = {"model": "#1f77b4", "motor": "#d62728", "command": "#2ca02c", "referen
 AXIS_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2"]
 
 
-MAX_AXES = 100     # rows x columns of one figure
-MAX_INCHES = 100.0
+MAX_AXES = 100     # rows (and columns) of one figure: a bound against typos, not a style (the figures use <= 5x2)
+MAX_INCHES = 100.0  # width / height [in]: the same kind of bound (the figures are <= 10 in)
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, *, title: str = "", figsize=None, sharex=False):
     """A styled figure and its axes array (always 2-D: ``axes[row, col]``)."""
-    import numbers
-
     from .errors import ParameterError, check_count
     check_count("nrows", nrows, lo=1, hi=MAX_AXES, what="rows of axes")
     check_count("ncols", ncols, lo=1, hi=MAX_AXES, what="columns of axes")
@@ -66,24 +65,14 @@ def save(fig, path: str | Path) -> Path:
     """Write ``fig`` as PNG at :data:`DPI` and close it; returns the path (``*.png``; its folder is
     created).  A path that is not a ``.png`` file, or whose folder cannot be created or written, is a
     ParameterError (the figure is closed either way)."""
-    import os
-
     from matplotlib.figure import Figure
 
-    from .errors import ParameterError
+    from .errors import ParameterError, check_output_file
     if not isinstance(fig, Figure):
         raise ParameterError("fig", fig, "a matplotlib Figure (from new_figure)")
     try:
-        if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
-            raise ParameterError("path", path, "a file path ending in .png")
-        path = Path(path)
-        if path.suffix.lower() != ".png" or path.is_dir():     # no suffix: matplotlib wrote <path>.png
-            raise ParameterError("path", str(path), "a file path ending in .png (figures are PNG)")
-        blocker = next((d for d in path.parents if d.exists() and not d.is_dir()), None)
-        if blocker is not None:
-            raise ParameterError("path", str(path), f"a file path in a directory ({blocker} is a file)")
+        path = check_output_file("path", path, ".png", "PNG figure")   # no suffix: matplotlib wrote <path>.png
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
             fig.savefig(path, dpi=DPI)
         except OSError as exc:
             raise ParameterError("path", str(path), f"a writable file path ({exc.strerror or exc})") from None

@@ -6,6 +6,7 @@ millisecond moves can be slowed down; the time scale is written on every frame.
 """
 from __future__ import annotations
 
+import numbers
 import os
 
 if not os.environ.get("DISPLAY") and "MUJOCO_GL" not in os.environ:
@@ -39,43 +40,15 @@ def _use_bundled_ffmpeg(mediapy) -> None:
         mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
 
 
-MAX_FPS = 240
+MAX_FPS = 240                # an encoder bound, not physics: 8x the videos' 30 fps (FPS)
 MAX_FRAMES = 60_000          # 33 min at 30 fps: far above any run's video (10 s at 50x: 15 001 frames)
 VIDEO_SUFFIX = ".mp4"
-
-
-def check_video_path(path, name: str = "path") -> Path:
-    """``Path(path)`` if a video can be written there: a ``.mp4`` file path (not a directory) whose
-    folder exists or can be created and is writable; else ParameterError naming ``name``.  Creates
-    the folder."""
-    import tempfile
-
-    from .errors import ParameterError
-    if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
-        raise ParameterError(name, path, "a file path ending in .mp4")
-    p = Path(path)
-    if p.is_dir():
-        raise ParameterError(name, str(path), "a file path ending in .mp4, not a directory")
-    if p.suffix.lower() != VIDEO_SUFFIX:
-        raise ParameterError(name, str(path), "a file path ending in .mp4 (the videos are H.264 mp4)")
-    blocker = next((d for d in p.parents if d.exists() and not d.is_dir()), None)
-    if blocker is not None:
-        raise ParameterError(name, str(path), f"a file path in a directory ({blocker} is a file)")
-    try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=p.parent):      # a real write: as root, os.access says yes on /proc
-            pass
-    except OSError as exc:
-        raise ParameterError(name, str(path), f"a path in a writable directory ({exc.strerror or exc})") from None
-    return p
 
 
 def _check_render_args(model, times, qpos, path, camera, time_scale, label, width, height, fps, before_render,
                        poster):
     """The validated ``(times, qpos, path)`` of :func:`render_states`, or ParameterError."""
-    import numbers
-
-    from .errors import ParameterError, check_count, check_finite_number
+    from .errors import ParameterError, check_count, check_finite_number, check_output_file
     if not isinstance(model, mujoco.MjModel):
         raise ParameterError("model", model, "a mujoco.MjModel")
     cams = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
@@ -123,7 +96,7 @@ def _check_render_args(model, times, qpos, path, camera, time_scale, label, widt
     if bad.any():
         i = int(np.argmax(bad))
         raise ParameterError("qpos", f"non-finite row {i} (t = {t[i]:.6g} s)", "finite positions at every time")
-    return t, q, check_video_path(path)
+    return t, q, check_output_file("path", path, VIDEO_SUFFIX, "H.264 video")
 
 
 def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, path: str | Path, *,
@@ -139,7 +112,7 @@ def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pa
         ``{"path": mp4, "poster": png, "frames": n}``.
     Raises:
         ParameterError: before anything is rendered, for a bad size (1 to the model's offscreen buffer),
-            fps (0, 240], time_scale (> 0; at most :data:`MAX_FRAMES` frames), camera (one of the
+            fps (0, :data:`MAX_FPS`], time_scale (> 0; at most :data:`MAX_FRAMES` frames), camera (one of the
             model's), times (finite, non-decreasing), qpos (finite, shape (len(times), nq)) or path (a
             writable ``.mp4``; its folder is created).
     """

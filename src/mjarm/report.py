@@ -56,7 +56,7 @@ if os.environ["MUJOCO_GL"] == "osmesa":
     os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
 from . import registry  # noqa: E402
-from .errors import ParameterError  # noqa: E402
+from .errors import ParameterError, check_writable_dir  # noqa: E402
 
 STATUSES = ("match", "explained", "mismatch")
 ENTRY_KEYS = ("id", "source", "figure_or_table", "quantity", "unit", "source_value", "value",
@@ -125,11 +125,11 @@ def select(experiments, *, quick: bool = False, only: str | None = None) -> list
 def _patterns(only) -> list[str]:
     """The non-empty comma-separated patterns of ``only`` (a string), else ParameterError."""
     if not isinstance(only, str):
-        raise ParameterError("--only", only,
+        raise ParameterError("only", only,
                              "a string of comma-separated patterns of experiment ids, e.g. 'revolute.*'")
     pats = [p.strip() for p in only.split(",") if p.strip()]
     if not pats:            # an empty selection is a mistake, not "everything"
-        raise ParameterError("--only", only, "comma-separated patterns of experiment ids, e.g. 'revolute.*'")
+        raise ParameterError("only", only, "comma-separated patterns of experiment ids, e.g. 'revolute.*'")
     return pats
 
 
@@ -1232,7 +1232,6 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
             the selection is empty, or one of the ``only`` patterns matches no experiment; ``out_dir``
             empty, a file, or not writable.
     """
-    from .cli import _writable_dir
     from .errors import check_count
     t0 = time.perf_counter()
     t_start = time.time()
@@ -1258,7 +1257,7 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
             if not any(fnmatch.fnmatchcase(e.id, pat) for e in pool):
                 raise ParameterError("only", pat, "patterns each matching at least one "
                                      + allowed.removeprefix("a selection matching at least one "))
-    _writable_dir("out_dir", str(out_dir), "the report")
+    check_writable_dir("out_dir", str(out_dir), "the report")
     out_dir = Path(out_dir).resolve()
     _check_report_folder(out_dir)
     for name in REPORT_FILES:

@@ -19,7 +19,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+import os
 from typing import Any
+
+import numpy as np
 
 
 @dataclasses.dataclass
@@ -161,8 +165,6 @@ class ExperimentResult:
         return c
 
     def figure(self, path, caption: str) -> None:
-        import os
-
         from .errors import ParameterError
         if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
             raise ParameterError("path", path, "the path of the figure file (a non-empty str or Path)")
@@ -178,9 +180,8 @@ class ExperimentResult:
 
 
 def _is_number(x) -> bool:
-    """A real number (Python or numpy), not a boolean."""
-    import numbers
-    return isinstance(x, numbers.Real) and not isinstance(x, bool) and type(x).__name__ not in ("bool_", "bool")
+    """A real number (Python or numpy), not a boolean (``np.bool_`` is no ``numbers.Real``)."""
+    return isinstance(x, numbers.Real) and not isinstance(x, bool)
 
 
 def _finite_or_none(v):
@@ -189,27 +190,32 @@ def _finite_or_none(v):
     return v
 
 
-def _jsonable(x):
-    import os
+_PLAIN = (str, int, bool, type(None))
 
-    import numpy as np
+
+def _jsonable(x):
+    t = type(x)
+    if t is float:                          # the common leaves first: a report holds ~1e5 of them
+        return x if math.isfinite(x) else None
+    if t in _PLAIN:
+        return x
     if isinstance(x, dict):
         return {str(k): _jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return _jsonable(x.item())          # a numpy NaN becomes null like a Python one; np.bool_ a bool
     if isinstance(x, (set, frozenset)):     # no order of its own: sorted where the items allow it
         items = [_jsonable(v) for v in x]
         try:
             return sorted(items)
         except TypeError:
             return sorted(items, key=repr)
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return _jsonable(x.item())          # a numpy NaN becomes null like a Python one; np.bool_ a bool
     if isinstance(x, os.PathLike):
         return os.fspath(x)
-    if isinstance(x, float) and not math.isfinite(x):
+    if isinstance(x, float) and not math.isfinite(x):   # a float subclass
         return None
     return x
 
