@@ -334,3 +334,18 @@ def test_render_run_refuses_a_negative_exaggeration():
     """exaggerate=-1 silently mirrored the bending through the API (the CLI refused it)."""
     with pytest.raises(ParameterError, match="exaggerate"):
         fx.render_run(0.0, None, "/tmp/never.mp4", exaggerate=-1.0)
+
+
+def test_a_boolean_is_not_a_number_anywhere():
+    """check_finite_number refuses True / np.True_ (it used to return 1.0, and each caller wrote its own
+    bool test); only a flag takes one."""
+    from mjarm.errors import check_finite_number
+    for b in (True, False, np.True_):
+        with pytest.raises(ParameterError, match="not a boolean"):
+            check_finite_number("x", b)
+    assert check_finite_number("x", True, allow_bool=True) == 1.0
+    assert check_finite_number("x", "2.5") == 2.5                  # the CLI's numbers arrive as strings
+    with pytest.raises(ParameterError, match="parameter duration="):
+        R.run(R.AS_RUN, duration=True)
+    with pytest.raises(ParameterError, match="parameter load="):
+        R.run(R.AS_RUN, load=True)

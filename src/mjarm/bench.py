@@ -78,9 +78,6 @@ def measure_case(case: BenchCase, *, repeats: int = 3) -> dict:
     if not isinstance(case, BenchCase):
         raise ParameterError("case", case, "a mjarm.bench.BenchCase")
     check_count("repeats", repeats, lo=1, what="timed repetitions")
-    if isinstance(case.duration_s, bool):
-        raise ParameterError(f"{case.system} / {case.name}: duration_s", case.duration_s,
-                             "a finite number of seconds > 0")
     T = check_finite_number(f"{case.system} / {case.name}: duration_s", case.duration_s, lo=0.0, lo_open=True)
     m = case.model()
     h = float(m.opt.timestep)

@@ -54,10 +54,19 @@ def range_text(lo, hi, lo_open: bool = False, fmt=repr) -> str:
     return f"{lo_s}, {hi_s}"
 
 
+def is_bool(x) -> bool:
+    """A Python or a numpy boolean (``np.bool_`` is no ``bool``)."""
+    return isinstance(x, bool) or (type(x).__name__ in ("bool_", "bool") and type(x).__module__ == "numpy")
+
+
 def check_finite_number(name: str, value, *, lo: float | None = None, hi: float | None = None,
-                        lo_open: bool = False) -> float:
-    """Return ``float(value)`` or raise :class:`ParameterError` naming ``name`` and the range."""
+                        lo_open: bool = False, allow_bool: bool = False) -> float:
+    """Return ``float(value)`` or raise :class:`ParameterError` naming ``name`` and the range.  A
+    boolean is refused (``True`` is not 1 oz·in/A) unless ``allow_bool`` (a flag); a numeric string is
+    parsed (the CLI's numbers arrive as strings)."""
     allowed = f"a finite number in {range_text(lo, hi, lo_open, repr)}"
+    if not allow_bool and is_bool(value):
+        raise ParameterError(name, value, allowed + " (not a boolean)")
     try:
         x = float(value)
     except (TypeError, ValueError):

@@ -15,7 +15,7 @@ import dataclasses
 import math
 from collections.abc import Iterator, Mapping
 
-from .errors import ParameterError, UnknownParameterError, check_finite_number, range_text
+from .errors import ParameterError, UnknownParameterError, check_finite_number, is_bool, range_text
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,9 +68,10 @@ class Param:
 
     def _validated(self, value) -> float:
         """``float(value)`` if this parameter can take it, else ParameterError naming the range."""
-        if _is_bool(value) and self.unit != "flag":
+        if is_bool(value) and self.unit != "flag":
             raise ParameterError(self.name, value, f"a number in {self.unit} (a boolean is taken only by a flag)")
-        v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open)
+        v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open,
+                                allow_bool=self.unit == "flag")
         if self.integer and not v.is_integer():
             allowed = "0 or 1 (a flag)" if self.unit == "flag" else \
                 f"a whole number in {range_text(self.lo, self.hi, self.lo_open, lambda x: f'{x:g}')}"
@@ -88,11 +89,6 @@ class Param:
 
 
 _WHOLE_UNITS = ("flag", "bits", "samples")
-
-
-def _is_bool(x) -> bool:
-    """A Python or a numpy boolean (``np.bool_`` is not a ``bool``)."""
-    return isinstance(x, bool) or (type(x).__name__ in ("bool_", "bool") and type(x).__module__ == "numpy")
 
 
 def P(name, value, unit, to_si, si_unit, source, note="", *, lo=0.0, hi=None, lo_open=False,
@@ -203,8 +199,6 @@ class ParamSet(Mapping):
         values = {}
         for k, f in factors.items():
             v = self._param(k).value
-            if _is_bool(f):
-                raise ParameterError(f"{k} (scale factor)", f, "a finite number (not a boolean)")
             values[k] = v * check_finite_number(f"{k} (scale factor)", f)
         return self.replace(label=label, **values)
 

@@ -100,8 +100,6 @@ def experiment(system: str, name: str, *, title: str, reproduces: str, source: s
     _check_name("name", name)
     if not isinstance(quick, bool):
         raise ParameterError("quick", quick, "True or False")
-    if isinstance(cost_s, bool):
-        raise ParameterError("cost_s", cost_s, "a finite number of seconds >= 0")
     cost_s = check_finite_number("cost_s", cost_s, lo=0.0)      # the report schedules by it
 
     def deco(func):

@@ -66,8 +66,6 @@ def _check_render_args(model, times, qpos, path, camera, time_scale, label, widt
     check_count("height", height, lo=1, hi=int(model.vis.global_.offheight),
                 what="pixels (up to the model's offscreen buffer, <visual><global offheight>)")
     for name, x, hi in (("fps", fps, float(MAX_FPS)), ("time_scale", time_scale, None)):
-        if isinstance(x, bool):
-            raise ParameterError(name, x, "a finite number > 0 (not a boolean)")
         check_finite_number(name, x, lo=0.0, lo_open=True, hi=hi)
     if not isinstance(label, str):
         raise ParameterError("label", label, "a string")

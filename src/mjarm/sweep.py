@@ -814,7 +814,7 @@ def run_sweep(system: str, design: Design, *, out_dir, metrics=None, params: str
             raise ParameterError("--option", k, "one of " + ", ".join(ad.OPTIONS))
         lo, hi, kind = ranges.get(k, (0.0, None, "closed"))
         if kind in ("flag", "count"):
-            check_finite_number(f"--option {k}", v, lo=lo, hi=hi)
+            check_finite_number(f"--option {k}", v, lo=lo, hi=hi, allow_bool=kind == "flag")
             if float(v) != int(v):
                 raise ParameterError(f"--option {k}", v, "0 or 1" if kind == "flag" else f"a whole number in [{lo}, {hi}]")
         else:
