@@ -3,6 +3,7 @@ bench, the CLI's --video / --set / reproduce / bench options) is a ParameterErro
 never a raw numpy / matplotlib / ffmpeg error or a silently wrong result."""
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -143,8 +144,28 @@ def test_a_value_compared_with_a_number_is_a_number(name, v):
         _cmp(**{name: v})
 
 
-def test_text_comparisons_still_take_text():
-    assert _cmp(source_value="y z x", value="y z x", status="match").status == "match"
+def test_text_comparisons_are_judged_by_the_same_text():
+    assert _cmp(source_value="y z x", value="y z x").status == "match"
+    assert _cmp(source_value="y z x", value="y x z").status == "mismatch"
+    assert _cmp(source_value="yes", value="no", errata="E000-R09").status == "explained"
+    assert _cmp(source_value="yes", value=None).status == "mismatch"
+
+
+@pytest.mark.parametrize("kw, status", [(dict(value=1.05), "match"),             # 5 % off, no tolerance
+                                        (dict(value=1.0, rtol=0.01), "mismatch"),
+                                        (dict(value=1.05), "explained"),          # no errata id
+                                        (dict(source_value="yes", value="no"), "match"),
+                                        (dict(value=1.0), "passed")])
+def test_a_status_cannot_be_set_against_the_judgement(kw, status):
+    """A status passed in was taken as given: Comparison(value=far off, status="match") was a hard-coded result."""
+    with pytest.raises(ParameterError, match="parameter status="):
+        _cmp(status=status, **kw)
+
+
+def test_a_status_passed_in_is_kept_when_it_is_the_judged_one():
+    c = _cmp(value=1.0, rtol=0.01)
+    assert _cmp(value=1.0, rtol=0.01, status="match").status == c.status == "match"
+    assert dataclasses.replace(c, value=2.0, status="").status == "mismatch"   # replace re-judges
 
 
 def test_numpy_source_values_are_judged_not_silently_mismatched():

@@ -69,6 +69,7 @@ def page(chromium, tmp_path_factory):
     """One report of the fake experiment, checked by ``reproduce`` itself in Chromium."""
     root = tmp_path_factory.mktemp("browser")
     with pytest.MonkeyPatch.context() as mp:
+        (root / "no_errata").mkdir()
         mp.setenv("MJARM_ERRATA", str(root / "no_errata"))
         mp.setattr(report, "load_systems", dict)          # the fake only: no real system is imported
         registry.experiment(SYS, "media", title="fake media", reproduces="Fig. 1",

@@ -269,6 +269,18 @@ def test_dangling_errata_reference_is_reported(fakes, tmp_path, monkeypatch):
                                           "in docs/errata/*.md"]
 
 
+def test_a_missing_errata_folder_is_refused_before_the_run(fakes, tmp_path, monkeypatch, capsys):
+    """$MJARM_ERRATA naming no folder gave a report without errata, every 'explained' quantity dangling."""
+    monkeypatch.setenv("MJARM_ERRATA", str(tmp_path / "mistyped"))
+    with pytest.raises(ParameterError, match="parameter MJARM_ERRATA="):
+        report.errata_dir()
+    parser = argparse.ArgumentParser()
+    report.add_arguments(parser)
+    assert report.main(parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.ok"])) == 2
+    assert "MJARM_ERRATA" in capsys.readouterr().err
+    assert not (tmp_path / "rep" / "results.json").exists()       # refused before anything ran
+
+
 def test_markdown_converter():
     text = ("# Title\n\n## E000-R03: a wrong gain\n\nText with `a<b` and **bold** and [link](x.html).\n\n"
             "| a | b |\n|---|---|\n| 1 | 2 |\n\n1. first\n2. second\n\n```\ncode <x>\n```\n")

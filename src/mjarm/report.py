@@ -173,7 +173,7 @@ def _run_one(exp, out_dir: str, quick: bool, video: bool) -> dict:
             if c.status != "match":
                 misses[c.id] = {"value": c.miss(),
                                 "value_text_params": None if c.value_text_params is None else
-                                dataclasses.replace(c, value=c.value_text_params, status="-").miss()}
+                                dataclasses.replace(c, value=c.value_text_params, status="").miss()}
         return {"id": exp.id, "ok": True, "result": jsonable(res.as_json()), "miss": misses,
                 "runtime_s": elapsed, "log": log.getvalue()}
     except BaseException as exc:  # noqa: BLE001 -- SystemExit from an experiment is a crash too
@@ -312,10 +312,14 @@ def repo_root() -> Path | None:
 
 
 def errata_dir() -> Path | None:
-    """``docs/errata`` of the checkout (``$MJARM_ERRATA`` overrides)."""
+    """``docs/errata`` of the checkout (``$MJARM_ERRATA`` overrides: an existing folder; an empty one, no errata)."""
     env = os.environ.get("MJARM_ERRATA")
-    if env:
-        return Path(env)
+    if env:         # a mistyped folder gave a report with no errata and every 'explained' dangling
+        path = Path(env)
+        if not path.is_dir():
+            raise ParameterError("MJARM_ERRATA", env, "an existing folder holding the errata files (*.md; "
+                                 "an empty folder for none), or unset for docs/errata of the checkout")
+        return path
     root = repo_root()
     return root / "docs" / "errata" if root is not None else None
 
@@ -1263,8 +1267,8 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
     for name in REPORT_FILES:
         with contextlib.suppress(FileNotFoundError):
             (out_dir / name).unlink()
+    errata = load_errata()      # first: a bad $MJARM_ERRATA is refused before a long run, not after it
     runs = _run_pool(exps, out_dir, quick=quick, video=video, jobs=jobs, progress=progress) if exps else {}
-    errata = load_errata()
     total = time.perf_counter() - t0
     doc = build_document(exps, runs, out_dir, t_start=t_start, total_s=total, quick=quick, jobs=jobs,
                          only=only, video=video, import_errors=import_errors, errata=errata)

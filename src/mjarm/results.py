@@ -8,6 +8,9 @@ stated tolerance and a status:
   says why with evidence;
 * ``"mismatch"``: outside tolerance and not (yet) explained.  Mismatches are results, not crashes.
 
+The status is always judged (:meth:`Comparison.judge`), never set: a ``status`` passed in must be the
+judged one.  A text source value (``"y z x"``, ``"yes"``) matches the same text.
+
 ``kind`` says what the source's number is: ``"equal"`` (a value to reproduce within rtol/atol, or a
 band ``(lo, hi)`` read off a plot), ``"at_most"`` / ``"at_least"`` (a bound the source states or
 requires, e.g. "within 15 mA": the value must not exceed it by more than the tolerance).  A value
@@ -73,8 +76,12 @@ class Comparison:
                 v = getattr(self, name)
                 if v is not None and not _is_number(v):
                     raise ParameterError(name, v, "None or a number (the source value is a number or a band)")
-        if not self.status:
-            self.status = self.judge()
+        judged = self.judge()
+        if self.status and self.status != judged:   # a status set by hand was a hard-coded result
+            raise ParameterError("status", self.status,
+                                 f"'' or {judged!r}: the status is judged from the value, the source value, "
+                                 "the tolerance and the errata id, not set")
+        self.status = judged
 
     def within(self) -> bool | None:
         sv = self.source_value
@@ -86,6 +93,8 @@ class Comparison:
             tlo = max(self.rtol * abs(lo) if self.rtol is not None else 0.0, self.atol or 0.0)
             thi = max(self.rtol * abs(hi) if self.rtol is not None else 0.0, self.atol or 0.0)
             return lo - tlo <= self.value <= hi + thi
+        if isinstance(sv, str):                                 # a text: the same text (e.g. "y z x")
+            return None if self.value is None else self.value == sv
         if not _is_number(sv) or self.value is None:
             return None
         if not math.isfinite(self.value):

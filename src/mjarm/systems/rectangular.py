@@ -629,8 +629,7 @@ def _move_comparisons(res: ExperimentResult, key: str, fig: str, mv: Move, mv_pu
                        errata="E000-R06" if abs(m["move_time_s"] * 1e3 - 42.0) > 1.0 else None,
                        note="thesis: 'from Figure 6.2 this time is read 42 msec' (read off a plot: ±1 ms)"))
     res.add(Comparison(f"{SYSTEM}.{key}.axis_order", SOURCE, fig, "order in which the axes complete", "-",
-                       "y z x", " ".join(m["axis_order"]), " ".join(mp["axis_order"]), status=(
-                           "match" if m["axis_order"] == ["y", "z", "x"] else "mismatch"),
+                       "y z x", " ".join(m["axis_order"]), " ".join(mp["axis_order"]),
                        note="ch. VI.B.1.a: y first, x last, z intermediate"))
     res.add(Comparison(f"{SYSTEM}.{key}.steady_state_error", SOURCE, fig, "steady-state error band (largest axis)",
                        "in", [1e-6, 1e-4], max(m["steady_state_error"]), max(mp["steady_state_error"]),
@@ -685,7 +684,6 @@ def exp_loads(ctx: ExperimentContext) -> ExperimentResult:
     over_15 = res.metrics["load 1.5"]["overshoot"]
     res.add(Comparison(f"{SYSTEM}.loads.overshoot_at_1.5", SOURCE, "Figs 6.10-6.12", "all axes overshoot at load 1.5",
                        "-", "yes", "yes" if min(over_15) > OVERSHOOT_CRITERION_IN else "no",
-                       status="match" if min(over_15) > OVERSHOOT_CRITERION_IN else "mismatch",
                        note=f"overshoot x, y, z = {', '.join(f'{x:.3f}' for x in over_15)} in"))
     a, b = _critical_pair({})
     res.add(Comparison(f"{SYSTEM}.critical_load.nominal", SOURCE, "Figs 6.4-6.12, ch. VI.B.1.a", "critical load",
@@ -717,7 +715,7 @@ def exp_robustness(ctx: ExperimentContext) -> ExperimentResult:
         res.add(Comparison(f"{SYSTEM}.robustness.ktkv_{sign}", SOURCE, fig,
                            f"settling-time change with Kt, Kv ×{sign} has the sign of the variation (all axes)", "-",
                            "yes", "yes" if same_sign else "no", None,
-                           status="match" if same_sign else "", errata=None if same_sign else "E000-R09",
+                           errata=None if same_sign else "E000-R09",
                            note=f"Δ 2 % settling x, y, z = {', '.join(f'{x * 1e3:+.2f}' for x in dst)} ms "
                                 "(thesis: 'very small ... has the same sign with the variation')"))
         if ctx.plots:
