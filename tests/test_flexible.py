@@ -377,6 +377,63 @@ def test_tip_coordinates_of_a_rigid_rotation():
     assert abs(V) < 1e-12 and abs(Vd) < 1e-12
 
 
+def test_tip_rates_are_the_time_derivatives_of_the_tip_coordinates():
+    """θ̇ and V̇ of a bent, moving beam (random state) against central differences of θ and V along
+    qpos ± ε·qvel (mj_integratePos): an independent check of the Jacobian formula for V̇."""
+    m = fx.physical_model(2.115)
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(7)
+    tc = fx.TipCoordinates(m)
+    eps = 1e-6
+    for _ in range(5):
+        d.qpos[:] = rng.normal(0.0, 0.05, m.nq)
+        d.qvel[:] = rng.normal(0.0, 0.5, m.nv)
+        mujoco.mj_forward(m, d)
+        th, thd, V, Vd, phi = tc(d)
+        side = []
+        for sgn in (1.0, -1.0):
+            dd = mujoco.MjData(m)
+            dd.qpos[:] = d.qpos
+            mujoco.mj_integratePos(m, dd.qpos, d.qvel, sgn * eps)
+            mujoco.mj_kinematics(m, dd)
+            side.append(fx.tip_coordinates(m, dd))
+        assert thd == pytest.approx((side[0][0] - side[1][0]) / (2 * eps), rel=1e-6, abs=1e-9)
+        assert Vd == pytest.approx((side[0][2] - side[1][2]) / (2 * eps), rel=1e-5, abs=1e-9)
+        assert phi == pytest.approx(th + V / fx.TABLE1.si("L"), abs=1e-15)
+
+
+def test_tip_coordinates_take_the_runs_link_length():
+    m = fx.physical_model(0.0)
+    d = mujoco.MjData(m)
+    d.qpos[0] = 0.5
+    mujoco.mj_forward(m, d)
+    bent = fx.TipCoordinates(m, L=2.0)(d)
+    assert bent[4] == pytest.approx(bent[0] + bent[2] / 2.0, abs=1e-15)
+    with pytest.raises(ParameterError, match="parameter L="):
+        fx.TipCoordinates(m, L=0.0)
+
+
+def test_thesis_controller_step_allocates_nothing_that_grows():
+    """The thesis controller on the physical arm runs every 0.2 ms step: the ids are looked up and the
+    Jacobian allocated once (it looked them up and allocated p, J·q̇ at every step: 25 → 9.5 µs for the
+    tip coordinates on this machine).  Best of three windows of 1000 calls: < 64 B left, < 1 kB peak."""
+    from _alloc import best_traced_window
+    m = fx.physical_model(2.115)
+    d0 = fx.static_equilibrium(m, 0.0)
+    d = mujoco.MjData(m)
+    d.qpos[:] = d0.qpos
+    mujoco.mj_forward(m, d)
+    drive = fx.HydraulicServoDrive(m, params=fx.hydraulic_params(fx.PROGRAM))
+    drive.reset(d, 0.0)
+    model = erls.ErlsModel(2.115, fx.program_constants(fx.PROGRAM, fx.TABLE1))
+    ctl = fx.ThesisControllerPhysical(drive, model, target=1.0, kv=8.0, kp=16.0)
+    ctl.reset(m, d)
+    for _ in range(100):
+        ctl(m, d)
+    left, peak, windows = best_traced_window(lambda: ctl(m, d))
+    assert left < 64 and peak < 1000, windows
+
+
 # ---------------------------------------------------------------------------------------------
 # Thesis controller on the physical arm: internal dynamics
 # ---------------------------------------------------------------------------------------------

@@ -142,8 +142,12 @@ class Physics(_common.Physics):
         return self.drive.state(self.mj_data)
 
     def tip_coordinates(self):
-        """(θ, θ̇, V, V̇, Φ) from :func:`mjarm.systems.flexible.tip_coordinates`."""
-        return flx.tip_coordinates(self.mj_model, self.mj_data)
+        """(θ, θ̇, V, V̇, Φ) from :class:`mjarm.systems.flexible.TipCoordinates` (one per model)."""
+        model = self.mj_model
+        tc = getattr(self, "_tip", None)
+        if tc is None or tc.model is not model:         # a reloaded physics has a new model
+            tc = self._tip = flx.TipCoordinates(model)
+        return tc(self.mj_data)
 
     def tip_angle(self) -> float:
         """Φ = θ + V/L [rad]."""

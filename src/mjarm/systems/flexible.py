@@ -373,24 +373,39 @@ def static_equilibrium(model: mujoco.MjModel, hub_angle: float = 0.0, *, tol: fl
     return d
 
 
-def tip_coordinates(model: mujoco.MjModel, data: mujoco.MjData, _jac=None):
-    """(θ, θ̇, V, V̇, Φ) of the physical arm in the thesis' coordinates.
+class TipCoordinates:
+    """(θ, θ̇, V, V̇, Φ) of the physical arm in the thesis' coordinates (eq. 2.6), for one model.
 
     θ = hub angle (positive up); V = tip displacement normal to the hub line (the ERLS link; the
-    program's shape function is clamped at the hub, ψ'(−L) = 0); Φ = θ + V/L (eq. 2.6).
+    program's shape function is clamped at the hub, ψ'(−L) = 0); Φ = θ + V/L.  The ids are looked up and
+    the buffers allocated once: a controller calls it at every physics step.  ``L``: the link length of
+    the run's Table 1 [m].
     """
-    hub = model.jnt_qposadr[model.joint("hub").id]
-    th, thd = float(data.qpos[hub]), float(data.qvel[model.jnt_dofadr[model.joint("hub").id]])
-    sid = model.site("tip_site").id
-    p = data.site_xpos[sid] - data.site_xpos[model.site("hub_site").id]
-    jac = np.zeros((3, model.nv)) if _jac is None else _jac
-    mujoco.mj_jacSite(model, data, jac, None, sid)
-    v = jac @ data.qvel
-    c, s = math.cos(th), math.sin(th)
-    V = -s * p[0] + c * p[2]
-    Vd = -s * v[0] + c * v[2] - thd * (c * p[0] + s * p[2])
-    L = TABLE1.si("L")
-    return th, thd, V, Vd, th + V / L
+
+    def __init__(self, model: mujoco.MjModel, L: float | None = None):
+        self.model = model
+        hub = model.joint("hub").id
+        self.hub_q, self.hub_v = int(model.jnt_qposadr[hub]), int(model.jnt_dofadr[hub])
+        self.tip, self.hub_site = model.site("tip_site").id, model.site("hub_site").id
+        self.L = TABLE1.si("L") if L is None else check_finite_number("L", L, lo=0.0, lo_open=True)
+        self._jac = np.zeros((3, model.nv))
+        self._v = np.zeros(3)
+
+    def __call__(self, data: mujoco.MjData) -> tuple[float, float, float, float, float]:
+        th, thd = float(data.qpos[self.hub_q]), float(data.qvel[self.hub_v])
+        tip, hub = data.site_xpos[self.tip], data.site_xpos[self.hub_site]
+        px, pz = float(tip[0] - hub[0]), float(tip[2] - hub[2])
+        mujoco.mj_jacSite(self.model, data, self._jac, None, self.tip)
+        np.dot(self._jac, data.qvel, out=self._v)
+        c, s = math.cos(th), math.sin(th)
+        V = -s * px + c * pz
+        Vd = -s * float(self._v[0]) + c * float(self._v[2]) - thd * (c * px + s * pz)
+        return th, thd, V, Vd, th + V / self.L
+
+
+def tip_coordinates(model: mujoco.MjModel, data: mujoco.MjData, L: float | None = None):
+    """(θ, θ̇, V, V̇, Φ) once (:class:`TipCoordinates`; a per-step caller keeps one of those)."""
+    return TipCoordinates(model, L)(data)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -409,12 +424,13 @@ class ThesisControllerPhysical:
         self.drive, self.m, self.target, self.kv, self.kp = drive, erls_model, target, kv, kp
         self.phi_d_fn = phi_d_fn
         self.last = (0.0, 0.0)
+        self._tip = None
 
     def reset(self, model, data):
-        self._jac = np.zeros((3, model.nv))
+        self._tip = TipCoordinates(model, self.m.c.L)
 
     def __call__(self, model, data):
-        th, thd, V, Vd, _ = tip_coordinates(model, data, self._jac)
+        th, thd, V, Vd, _ = self._tip(data)
         phi_d = self.target if self.phi_d_fn is None else self.phi_d_fn(data.time)
         T = self.m.required_torque(th, thd, V, Vd, phi_d, self.kv, self.kp)[0]
         I = self.m.required_current(T, self.drive.PL, thd)
@@ -605,7 +621,7 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
     if controller == "thesis":
         # eqs 3.1-3.12 as the text writes them (Lagrangian Coriolis sign), not XLMF's sign slip (E002-16)
         m = erls.ErlsModel(load_kg, program_constants(p, t1), load_coriolis="physical")
-        phi0 = tip_coordinates(model, data)[4]
+        phi0 = tip_coordinates(model, data, t1.si("L"))[4]
         fn = None if input == "step" else (lambda t: float(erls.planned_input(t, phi0, target)))
         ctl = ThesisControllerPhysical(drive, m, target=target, kv=kv, kp=kp, phi_d_fn=fn)
         duration = 5.0 if duration is None else duration
@@ -618,9 +634,9 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
         duration = ctl.duration + 2.0 if duration is None else duration
         meta.update(theta_star=th_star, omega1=w1, move_time=move_time, shaping=shaping,
                     move_end=ctl.duration)
-    jac = np.zeros((3, model.nv))
+    tip = TipCoordinates(model, t1.si("L"))
     signals = {
-        "tip": Signal(lambda m, d: np.array(tip_coordinates(m, d, jac)), "rad, rad/s, m, m/s, rad"),
+        "tip": Signal(lambda m, d: np.array(tip(d)), "rad, rad/s, m, m/s, rad"),
         "current": Signal(lambda m, d: drive.current, "mA"),
         "current_commanded": Signal(lambda m, d: drive.commanded, "mA"),
         "torque": Signal(lambda m, d: d.ctrl[0], "N·m"),
