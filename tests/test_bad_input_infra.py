@@ -95,6 +95,18 @@ def test_parse_assignments_refuses_no_name_non_strings_and_repeats(items):
         parse_assignments(items)
 
 
+def test_a_number_written_with_an_underscore_is_refused(capsys):
+    """float('1_0') is 10.0: '--set Kt=1_0' or '--load 0_5' set a value the user did not type."""
+    from mjarm.errors import check_finite_number
+    with pytest.raises(ParameterError, match="parameter Kt="):
+        parse_assignments(["Kt=1_0"])
+    with pytest.raises(ParameterError, match="parameter load="):
+        check_finite_number("load", "0_5", lo=0.0)
+    assert check_finite_number("load", " 0.5 ", lo=0.0) == 0.5
+    assert main(["run", "rectangular", "--load", "0_5"]) == 2
+    assert "--load" in _err(capsys)
+
+
 def test_parse_assignments_takes_one_string_as_one_item():
     assert parse_assignments("Kt=3") == {"Kt": 3.0}
 

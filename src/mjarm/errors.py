@@ -63,10 +63,12 @@ def check_finite_number(name: str, value, *, lo: float | None = None, hi: float 
                         lo_open: bool = False, allow_bool: bool = False) -> float:
     """Return ``float(value)`` or raise :class:`ParameterError` naming ``name`` and the range.  A
     boolean is refused (``True`` is not 1 oz·in/A) unless ``allow_bool`` (a flag); a numeric string is
-    parsed (the CLI's numbers arrive as strings)."""
+    parsed (the CLI's numbers arrive as strings), without Python's digit separators ("1_0" is no 10)."""
     allowed = f"a finite number in {range_text(lo, hi, lo_open, repr)}"
     if not allow_bool and is_bool(value):
         raise ParameterError(name, value, allowed + " (not a boolean)")
+    if isinstance(value, str) and "_" in value:
+        raise ParameterError(name, value, allowed + " (written without '_')")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -89,7 +91,6 @@ def check_count(name: str, value, *, lo: int = 1, hi: int | None = None, what: s
         rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
         raise ParameterError(name, value, f"a whole number{' of ' + what if what else ''} {rng}")
     return int(value)
-
 
 
 def check_writable_dir(name: str, path, what: str, shown: str | None = None) -> Path:

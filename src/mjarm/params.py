@@ -238,9 +238,11 @@ def parse_assignments(items: list[str] | None, *, option: str = "--set") -> dict
         if k in out:                # two values for one name: neither silently wins
             raise ParameterError(option, item, f"each NAME once ({k} is already set to {out[k]:g})")
         try:
+            if "_" in val:                   # float("1_0") is 10: a typo, not a digit separator
+                raise ValueError(val)
             out[k] = float(val.strip())      # range and finiteness are checked by Param.with_value
         except ValueError:
-            raise ParameterError(k, val.strip(), "a number") from None
+            raise ParameterError(k, val.strip(), "a number (written without '_')") from None
     return out
 
 
