@@ -256,3 +256,18 @@ def test_negative_values_and_lists_reach_the_range_check(argv, option, capsys):
     options and said only 'expected one argument')."""
     assert main(argv) == 2
     assert f"invalid parameter {option}=" in _err(capsys)
+
+
+def test_the_command_line_starts_without_the_heavy_packages():
+    """Building the parser imports every system module; those import python-control, sympy, scipy and
+    pyplot at first use, not at import (``mjarm --help`` took 6.3 s on this machine, 1.5 s now).  The
+    report's fork server preloads them (``report.LAZY_IMPORTS``) for its workers."""
+    import subprocess
+    import sys
+
+    from mjarm import report
+    heavy = ("matplotlib.pyplot", *report.LAZY_IMPORTS)
+    code = ("import sys; from mjarm.cli import build_parser; build_parser(); "
+            f"print(','.join(m for m in {heavy!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.strip() == "", f"imported at start-up: {out.stdout.strip()}"

@@ -1,17 +1,26 @@
 """One plot style for every system: figures like a careful paper's.
 
 Labelled axes with units, legends naming the source's symbols (C, CR, Ẋ ...), PNG at 150 dpi,
-the Agg backend (headless).  Systems call :func:`new_figure` and :func:`save`.
+the Agg backend (headless).  Systems call :func:`new_figure` and :func:`save`.  pyplot is imported at
+the first figure, not with this module (it costs ~1 s, and ``mjarm --help`` or a run without plots
+draws nothing).
 """
 from __future__ import annotations
 
 import numbers
+import os
 from pathlib import Path
 
-import matplotlib
+os.environ.setdefault("MPLBACKEND", "Agg")   # for whatever imports pyplot before the first figure here
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+
+def _pyplot():
+    """matplotlib.pyplot on the Agg backend (headless), imported on first use."""
+    import matplotlib
+    if matplotlib.get_backend().lower() != "agg":
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
 
 DPI = 150
 STYLE = {
@@ -49,6 +58,7 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, title: str = "", figsize=None,
         for x in (w, h):
             if isinstance(x, bool) or not isinstance(x, numbers.Real) or not 0.0 < x <= MAX_INCHES:
                 raise ParameterError("figsize", figsize, allowed)       # NaN fails 0 < x too
+    plt = _pyplot()
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(nrows, ncols, figsize=figsize or STYLE["figure.figsize"], squeeze=False,
                                  sharex=sharex, constrained_layout=True)
@@ -77,5 +87,5 @@ def save(fig, path: str | Path) -> Path:
         except OSError as exc:
             raise ParameterError("path", str(path), f"a writable file path ({exc.strerror or exc})") from None
     finally:
-        plt.close(fig)
+        _pyplot().close(fig)
     return path

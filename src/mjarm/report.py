@@ -59,6 +59,9 @@ from . import registry  # noqa: E402
 from .errors import ParameterError, check_writable_dir  # noqa: E402
 
 STATUSES = ("match", "explained", "mismatch")
+#: what the system modules import at first use, not with themselves (so that ``mjarm --help`` and a run
+#: stay fast); the report's fork server imports them once for all its workers
+LAZY_IMPORTS = ("control", "sympy", "scipy.integrate", "scipy.linalg", "scipy.optimize", "scipy.signal")
 ENTRY_KEYS = ("id", "source", "figure_or_table", "quantity", "unit", "source_value", "value",
               "value_text_params", "tolerance", "status", "note", "errata")
 SCHEMA = "mjarm-results/1"
@@ -194,8 +197,8 @@ def _context(modules=()):
     """
     import multiprocessing as mp
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["numpy", "mujoco", "matplotlib", "mjarm.report", "mjarm.results",
-                                "mjarm.plots", *modules])
+    ctx.set_forkserver_preload(["numpy", "mujoco", "mjarm.report", "mjarm.results", "mjarm.plots",
+                                "matplotlib.pyplot", *modules, *LAZY_IMPORTS])
     return ctx
 
 

@@ -29,10 +29,14 @@ Motor at the motor shaft (eqs 7.15-7.19), the total inertia Jt = Jb/n^2 + J_GB +
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from typing import TYPE_CHECKING
 
-import control as ct
 import numpy as np
+
+if TYPE_CHECKING:                   # the annotations only; the functions import it through _control()
+    import control as ct
 
 # --------------------------------------------------------------------------------------------------
 # Parameters that follow from printed ones (eqs 7.13-7.19)
@@ -123,7 +127,12 @@ def wheel_speeds(v, w, *, R: float, b1: float):
 # --------------------------------------------------------------------------------------------------
 # Transfer functions and compensators (eqs 7.18, 7.29, 7.30)
 # --------------------------------------------------------------------------------------------------
-S = ct.tf("s")
+@functools.cache
+def _control():
+    """(python-control, its Laplace variable s), imported at first use: the import costs ~2 s, which
+    every ``mjarm`` command paid (``--help`` too) when this module imported it."""
+    import control
+    return control, control.tf("s")
 
 
 def plant(Kw: float, tau_mec: float, tau_arm: float, *, form: str = "printed") -> ct.TransferFunction:
@@ -134,6 +143,7 @@ def plant(Kw: float, tau_mec: float, tau_arm: float, *, form: str = "printed") -
         ``"factored"``: (1/Kw) / ((1 + tau_mec s)(1 + tau_arm s)) (the usual tau_arm << tau_mec
         approximation; it adds tau_arm s to the denominator's linear term).
     """
+    S = _control()[1]
     if form == "printed":
         return (1 / Kw) / (1 + tau_mec * S + tau_mec * tau_arm * S**2)
     if form == "factored":
@@ -156,6 +166,7 @@ def controller(which: int | str, *, Kcw: float = 23.75, reading: str = "corner")
         i.e. two lag networks of ratio 4 (high-frequency gain 1/16): the reading that reproduces
         Table 7.3 (errata E004-03).
     """
+    S = _control()[1]
     c1 = Kcw / S
     if int(which) == 1:
         return c1
@@ -180,6 +191,7 @@ def controller_sections(which: int | str, *, Kcw: float = 23.75, reading: str = 
     Their product is :func:`controller`; run section by section, the sampled controller stays well
     conditioned even when the lag poles (1e-4 rad/s) map to z = 1 - 1e-9 at a 0.1 ms step.
     """
+    S = _control()[1]
     secs = [Kcw / S]
     if int(which) == 1:
         return secs
@@ -228,6 +240,7 @@ def loop_metrics(L, *, wmin: float = 1e-4, wmax: float | None = None, n: int = 4
 
     For a discrete-time L the grid stops at the Nyquist frequency.
     """
+    ct = _control()[0]
     gm, pm, w180, wc = ct.margin(L)
     if wmax is None:
         wmax = math.pi / L.dt if L.isdtime(strict=True) else 1e5
@@ -284,6 +297,7 @@ def closed_loop_step(L, t_end: float = 3.0, n: int = 300001):
     V^-1 B + D (modal form of the state-space realisation; needs distinct nonzero poles, true for
     every stable loop here).  Discrete: python-control's step response at the samples.
     """
+    ct = _control()[0]
     T = ct.feedback(L, 1)
     if T.isdtime(strict=True):
         t = np.arange(0, t_end + T.dt / 2, T.dt)
@@ -357,6 +371,7 @@ def discretize(C, Ts: float, method: str):
     z = -1 up to the pole count minus one, gain matched at w = 1 rad/s (the DC gain is infinite
     because of the integrator; 1 rad/s is above the lag corners and far below Nyquist).
     """
+    ct = _control()[0]
     if method not in DISCRETIZATIONS:
         raise ValueError(f"unknown discretization {method!r}")
     if method != "matched":
@@ -388,6 +403,7 @@ def margins(L, *, wmin: float = 1e-5, n: int = 200001) -> dict:
     phase crossovers with |L| < 1 (inf if none), ``gm_down_db`` the gain *reduction* margin from
     crossovers with |L| > 1 (conditionally stable loops).  Stability from the closed-loop poles.
     """
+    ct = _control()[0]
     wmax = (math.pi / L.dt) * (1 - 1e-9) if L.isdtime(strict=True) else 1e5
     w = np.logspace(math.log10(wmin), math.log10(wmax), n)
     Lw = freq_response(L, w)
@@ -423,6 +439,7 @@ def margins(L, *, wmin: float = 1e-5, n: int = 200001) -> dict:
 
 def sampled_loop(P, C, Ts: float, *, method: str = "tustin", delay: int = 0):
     """Discrete loop C(z) z^-delay P_zoh(z): plant sampled exactly behind a zero-order hold."""
+    ct = _control()[0]
     Pz = ct.sample_system(P, Ts, method="zoh")
     Cz = discretize(C, Ts, method)
     L = Cz * Pz
@@ -433,6 +450,7 @@ def sampled_loop(P, C, Ts: float, *, method: str = "tustin", delay: int = 0):
 
 def ss_arrays(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, C, D) as float arrays of a SISO system (for the per-step controller)."""
+    ct = _control()[0]
     ssys = ct.ss(sys)
     return (np.asarray(ssys.A, float), np.asarray(ssys.B, float).reshape(-1, 1),
             np.asarray(ssys.C, float).reshape(1, -1), np.asarray(ssys.D, float).reshape(1, 1))
@@ -551,6 +569,7 @@ def integrate_pose(t, v, w):
 
 def motor_plant(*, Jt: float, Ra: float, La: float, Kw: float, Km: float, beta: float = 0.0):
     """Exact R-L motor + inertia speed/voltage TF: Km / ((Jt s + beta)(La s + Ra) + Km Kw) (eq 7.17)."""
+    S = _control()[1]
     return Km / ((Jt * S + beta) * (La * S + Ra) + Km * Kw)
 
 
@@ -591,6 +610,7 @@ class Trapezoid:
 
 def ramp_error_linear(L, R0: float, t):
     """Speed error e(t) = r - y of the loop L for a ramp r = R0 t (continuous), shape like t."""
+    ct = _control()[0]
     Sns = ct.feedback(1, L)
     r = ct.forced_response(Sns, T=np.asarray(t, float), U=R0 * np.asarray(t, float))
     return np.squeeze(np.asarray(r.outputs))

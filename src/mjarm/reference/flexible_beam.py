@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 
 def _det(lam: float, mu: float, j: float, eps: float = 0.0) -> float:
@@ -53,6 +52,7 @@ def _det(lam: float, mu: float, j: float, eps: float = 0.0) -> float:
 
 def clamped_tip_mass_lambdas(mu: float, j: float, n: int = 3, eps: float = 0.0) -> np.ndarray:
     """First ``n`` roots λᵢ = βᵢL of the frequency equation (shape (n,)); ε = e/L."""
+    from scipy.optimize import brentq   # scipy at first use: mjarm's import stays light
     roots = []
     grid = np.linspace(1e-3, 4.0 * (n + 2), 4000 * (n + 2))
     vals = [_det(x, mu, j, eps) for x in grid]

@@ -16,13 +16,15 @@ uses 9.81 for gravity; here gravity is ``g0``.  Inertias are principal, about th
 the link frame (x along the link; z the joint axis).
 
 Parameter names (all SI): d1, a2, m2, b, Iyy1, Ixx2, Iyy2, Izz2, m3, g3, Ixx3, Iyy3, Izz3, g0.
+
+sympy is imported by the functions that derive (its import costs ~0.6 s, which importing this module
+made every ``mjarm`` command pay).
 """
 from __future__ import annotations
 
 import functools
 
 import numpy as np
-import sympy as sp
 
 PARAMS = ("d1", "a2", "m2", "b", "Iyy1", "Ixx2", "Iyy2", "Izz2", "m3", "g3", "Ixx3", "Iyy3", "Izz3", "g0")
 #: the parameters the adaptive controller estimates (section 8.3, eq. 80), in this order
@@ -30,16 +32,19 @@ ADAPTIVE = ("m3", "Ixx3", "Iyy3", "Izz3")
 
 
 def _rz(a):
+    import sympy as sp
     return sp.Matrix([[sp.cos(a), -sp.sin(a), 0], [sp.sin(a), sp.cos(a), 0], [0, 0, 1]])
 
 
 def _rx(a):
+    import sympy as sp
     return sp.Matrix([[1, 0, 0], [0, sp.cos(a), -sp.sin(a)], [0, sp.sin(a), sp.cos(a)]])
 
 
 @functools.lru_cache(maxsize=None)
 def symbolic():
     """Symbols and sympy expressions: dict with q, qd, p (dict name->symbol), T, V, M, C, G."""
+    import sympy as sp
     th, al, be = q = sp.symbols("theta alpha beta", real=True)
     qd = sp.symbols("thetad alphad betad", real=True)
     p = {n: sp.Symbol(n, real=True) for n in PARAMS}
@@ -81,6 +86,7 @@ def symbolic():
 
 @functools.lru_cache(maxsize=None)
 def _lambdified():
+    import sympy as sp
     s = symbolic()
     args = (*s["q"], *s["qd"], *[s["p"][n] for n in PARAMS])
     return (sp.lambdify(args, s["M"], "numpy", cse=True), sp.lambdify(args, s["C"], "numpy", cse=True),
@@ -91,6 +97,7 @@ def _lambdified():
 def _lambdified_mcg():
     """M, C, G flattened (9 + 9 + 3 entries) as one scalar function of plain floats (math module:
     no array is built per call; ~4 µs instead of ~20 µs for the numpy-module version)."""
+    import sympy as sp
     s = symbolic()
     args = (*s["q"], *s["qd"], *[s["p"][n] for n in PARAMS])
     return sp.lambdify(args, list(s["M"]) + list(s["C"]) + list(s["G"]), "math", cse=True)
@@ -98,6 +105,7 @@ def _lambdified_mcg():
 
 @functools.lru_cache(maxsize=None)
 def _lambdified_regressor():
+    import sympy as sp
     s = symbolic()
     qrd = sp.symbols("qr1d qr2d qr3d", real=True)
     qrdd = sp.symbols("qr1dd qr2dd qr3dd", real=True)

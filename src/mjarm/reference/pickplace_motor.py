@@ -31,7 +31,6 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,6 +124,7 @@ def simulate_single_joint(m: GearedMotor, J: float, *, h: float, steps: int, con
     and is advanced exactly by the matrix exponential of the augmented system (zero-order hold).
     ``controller(t, q, q̇) -> τ_cmd`` is called once per step.  Returns dict t, q, qd, i, V, tau_cmd.
     """
+    from scipy.linalg import expm   # scipy at first use: mjarm's import stays light
     Jt = J + m.n ** 2 * m.Jm
     A = np.array([[0.0, 1.0, 0.0],
                   [0.0, -(m.n ** 2 * m.Bm + b_extra) / Jt, m.n * m.Kt / Jt],

@@ -35,7 +35,6 @@ import math
 import numbers
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,6 +130,7 @@ def integrate(c: Constants, x0, t_eval, *, volts=0.0, form: str = "report", c_pe
 
     ``form`` is ``"report"`` or ``"lagrange"``; DOP853 with the stated tolerances.
     """
+    from scipy.integrate import solve_ivp   # scipy at first use: mjarm's import stays light
     if form == "report":
         f = lambda t, x: rhs_report(t, x, c, volts)  # noqa: E731
     elif form == "lagrange":
