@@ -467,6 +467,16 @@ def test_cli_run_returns_the_contract():
     assert "flexible" in fx.summarize(out)
 
 
+def test_cli_says_why_the_thesis_controller_on_the_physical_arm_is_not_a_move():
+    """A run of the thesis controller on the physical arm (amperes, radians of overshoot) carries the
+    note that its zero dynamics are unstable (E002-11, which test_tau_to_phi_is_non_minimum_phase_on_the_
+    physical_arm backs); the shaped controller's run and the thesis model's do not."""
+    out = fx.run(_args(model="physical", load=2.115, duration=0.2))
+    assert "E002-11" in out["note"] and "note: " in fx.summarize(out)
+    assert "note" not in fx.run(_args(model="physical", controller="shaped", load=2.115, duration=0.2))
+    assert "note" not in fx.run(_args(load=0.0, gains="2,1", duration=0.1))
+
+
 @pytest.mark.parametrize("kw", [dict(load=-1.0), dict(gains="2"), dict(gains="a,b"), dict(target=float("nan")),
                                 dict(damping=-0.1), dict(model="rigid"), dict(controller="lqr"),
                                 dict(input="ramp"), dict(model="thesis", controller="shaped"), dict(set=["nope=1"]),

@@ -1869,6 +1869,11 @@ def run(args: argparse.Namespace) -> dict:
         if video:
             metrics["video"] = render_run(load, pr, video, exaggerate=exag)
     metrics["wall_time_s"] = time.perf_counter() - t0
+    out = {"system": SYSTEM, "params": params, "metrics": metrics, "units": units}
+    if model == "physical" and controller == "thesis":   # a reader of 3 A and 2.8 rad of overshoot needs the why
+        out["note"] = ("computed torque on Φ = θ + V/L leaves the physical arm's zero dynamics unstable (τ → Φ "
+                       "has a right-half-plane zero; errata E002-11): this run shows that, it is not a move; "
+                       "--controller shaped is the controller for the physical arm")
     if getattr(args, "plots", None):
         fig, ax = new_figure(3, 1, figsize=(7, 6), sharex=True,
                              title=f"Flexible link, {model} model, {controller} controller, load {load:g} kg")
@@ -1877,7 +1882,7 @@ def run(args: argparse.Namespace) -> dict:
             a.set(ylabel=lab)
         ax[2, 0].set(xlabel="t [s]")
         metrics["plot"] = str(save(fig, Path(args.plots) / f"flexible_{model}_{controller}_{load:g}kg.png"))
-    return {"system": SYSTEM, "params": params, "metrics": metrics, "units": units}
+    return out
 
 
 def render_run(load, pr: PhysicalRun, path, *, exaggerate: float = 1.0) -> dict:
@@ -1899,6 +1904,8 @@ def summarize(out: dict) -> str:
     for k, v in m.items():
         unit = METRIC_UNITS.get(k, "")
         lines.append(f"  {k}: {v:.6g}{' ' + unit if unit else ''}" if isinstance(v, float) else f"  {k}: {v}")
+    if out.get("note"):
+        lines.append(f"  note: {out['note']}")
     return "\n".join(lines)
 
 
