@@ -190,3 +190,14 @@ def test_sweep_adapter_rows_equal_the_feasibility_map():
     bad = ChunkSpec(system="pogo", params="as-run", sets=(), gravity=False, factors=("mw",), run_ids=(0,),
                     values=((-1.0,),), metrics=("max_angle_deg",), options=(), method="batch")
     assert P.SweepAdapter().run_chunk(bad)[0]["status"] == "failed"
+
+
+def test_feasibility_figures_are_written(tmp_path):
+    """Figs 7-8 from a small map (the plot only; the map's physics is tested above): the 3-D surface
+    and the side views are PNG files.  The full experiment is in the report, not the fast suite: a
+    missing plot helper (pyplot made lazy) crashed it there first."""
+    ratio, kappa = np.linspace(0.5, 2.0, 5), np.array([4.0, 8.0, 16.0])
+    fm = {"ratio": ratio, "kappa": kappa, "mw": np.linspace(0.1, 0.5, 5), "volts": 24.0, "engine": "test",
+          "max_angle_deg": np.outer(kappa, ratio)}
+    paths = P.plot_feasibility(fm, tmp_path, "feas")
+    assert len(paths) == 2 and all(p.is_file() and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)

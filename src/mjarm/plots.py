@@ -71,6 +71,22 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, title: str = "", figsize=None,
     return fig, axes
 
 
+def new_figure_3d(*, title: str = "", figsize=(7.0, 5.0)):
+    """A styled figure with one 3-D axes (a surface over two parameters), and the axes."""
+    from .errors import ParameterError
+    w, h = figsize
+    for x in (w, h):
+        if isinstance(x, bool) or not isinstance(x, numbers.Real) or not 0.0 < x <= MAX_INCHES:
+            raise ParameterError("figsize", figsize, f"(width, height) in inches, each in (0, {MAX_INCHES:g}]")
+    plt = _pyplot()
+    with plt.rc_context(STYLE):
+        fig = plt.figure(figsize=figsize)
+        ax = fig.add_subplot(111, projection="3d")
+    if title:
+        ax.set_title(title, fontsize=9)
+    return fig, ax
+
+
 def save(fig, path: str | Path) -> Path:
     """Write ``fig`` as PNG at :data:`DPI` and close it; returns the path (``*.png``; its folder is
     created).  A path that is not a ``.png`` file, or whose folder cannot be created or written, is a

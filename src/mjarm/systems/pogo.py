@@ -478,13 +478,12 @@ def plot_feasibility(fm: dict, out_dir: Path, stem: str) -> list[Path]:
     A = fm.get("fine_angle_deg", fm["max_angle_deg"])
     R, K = np.meshgrid(fm["ratio"], fm["kappa"])
     paths = []
-    fig = plots.plt.figure(figsize=(7.0, 5.0))
-    ax = fig.add_subplot(111, projection="3d")
+    fig, ax = plots.new_figure_3d(
+        title=f"max initial angle, {fm['volts']:g} V ({fm['engine']}; cf. seed 003 fig. 7)")
     ax.plot_surface(R, K, A, cmap="viridis", edgecolor="k", linewidth=0.2)
     ax.set_xlabel("inertia ratio Imc/Ipa [-]")
     ax.set_ylabel("gear ratio κ [-]")
     ax.set_zlabel("max angle to upright [deg]")
-    ax.set_title(f"max initial angle, {fm['volts']:g} V ({fm['engine']}; cf. seed 003 fig. 7)", fontsize=9)
     paths.append(plots.save(fig, out_dir / f"{stem}_surface.png"))
     fig, axes = plots.new_figure(1, 2, figsize=(9.0, 3.6),
                                  title=f"side views of the surface, {fm['volts']:g} V (cf. seed 003 figs 7-8)")
