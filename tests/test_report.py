@@ -270,15 +270,23 @@ def test_dangling_errata_reference_is_reported(fakes, tmp_path, monkeypatch):
 
 
 def test_a_missing_errata_folder_is_refused_before_the_run(fakes, tmp_path, monkeypatch, capsys):
-    """$MJARM_ERRATA naming no folder gave a report without errata, every 'explained' quantity dangling."""
+    """$MJARM_ERRATA naming no folder gave a report without errata, every 'explained' quantity dangling.
+    It is refused before anything runs and before the earlier report in --out is deleted."""
+    _run(tmp_path / "rep", only=f"{SYS}.ok")                   # an earlier report (the fakes' errata)
     monkeypatch.setenv("MJARM_ERRATA", str(tmp_path / "mistyped"))
     with pytest.raises(ParameterError, match="parameter MJARM_ERRATA="):
         report.errata_dir()
+    before = {p.name: p.read_bytes() for p in (tmp_path / "rep").iterdir() if p.is_file()}
+    assert "results.json" in before
+
+    def never(*a, **k):
+        raise AssertionError("the experiments ran")
+    monkeypatch.setattr(report, "_run_pool", never)
     parser = argparse.ArgumentParser()
     report.add_arguments(parser)
     assert report.main(parser.parse_args(["--out", str(tmp_path / "rep"), "--only", f"{SYS}.ok"])) == 2
     assert "MJARM_ERRATA" in capsys.readouterr().err
-    assert not (tmp_path / "rep" / "results.json").exists()       # refused before anything ran
+    assert {p.name: p.read_bytes() for p in (tmp_path / "rep").iterdir() if p.is_file()} == before
 
 
 def test_markdown_converter():

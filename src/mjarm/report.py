@@ -56,7 +56,7 @@ if os.environ["MUJOCO_GL"] == "osmesa":
     os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
 from . import registry  # noqa: E402
-from .errors import ParameterError, check_writable_dir  # noqa: E402
+from .errors import ParameterError, check_writable_dir, whole_number  # noqa: E402
 
 STATUSES = ("match", "explained", "mismatch")
 #: what the system modules import at first use, not with themselves (so that ``mjarm --help`` and a run
@@ -1237,7 +1237,7 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
     Raises:
         ParameterError: ``jobs`` not a whole number >= 1; ``quick`` / ``video`` / ``progress`` not a bool;
             the selection is empty, or one of the ``only`` patterns matches no experiment; ``out_dir``
-            empty, a file, or not writable.
+            empty, a file, or not writable; ``$MJARM_ERRATA`` set to a path that is no folder.
     """
     from .errors import check_count
     t0 = time.perf_counter()
@@ -1251,6 +1251,7 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
     if not isinstance(out_dir, (str, os.PathLike)) or not str(out_dir).strip():
         raise ParameterError("out_dir", out_dir, "a non-empty directory path (an empty one is the current directory)")
     pats = None if only is None else _patterns(only)
+    errata = load_errata()      # first: a bad $MJARM_ERRATA is refused before anything is run or deleted
     import_errors = load_systems()
     exps = select(registry.EXPERIMENTS.values(), quick=quick, only=only)
     if not import_errors:       # (a pattern for a system that failed to import: that crash is reported)
@@ -1270,7 +1271,6 @@ def reproduce(out_dir: str | Path = "report", *, quick: bool = False, only: str 
     for name in REPORT_FILES:
         with contextlib.suppress(FileNotFoundError):
             (out_dir / name).unlink()
-    errata = load_errata()      # first: a bad $MJARM_ERRATA is refused before a long run, not after it
     runs = _run_pool(exps, out_dir, quick=quick, video=video, jobs=jobs, progress=progress) if exps else {}
     total = time.perf_counter() - t0
     doc = build_document(exps, runs, out_dir, t_start=t_start, total_s=total, quick=quick, jobs=jobs,
@@ -1302,7 +1302,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "system (mjarm reproduce --quick lists none of the long studies)")
     parser.add_argument("--only", default=None, metavar="PATTERN",
                         help="comma-separated fnmatch patterns on experiment ids, e.g. 'rectangular.*'")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
+    parser.add_argument("--jobs", type=whole_number, default=os.cpu_count() or 1, metavar="N",
                         help="parallel worker processes (default: number of cores); results do not depend on it")
     parser.add_argument("--no-video", dest="video", action="store_false", help="skip the video renders")
 
