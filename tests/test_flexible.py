@@ -403,14 +403,29 @@ def test_tip_rates_are_the_time_derivatives_of_the_tip_coordinates():
 
 
 def test_tip_coordinates_take_the_runs_link_length():
+    """Φ = θ + V/L with the L given (a bent beam: V ≠ 0); the shaped servo's hub target and the recorded Φ
+    use the run's L, so a run with another L still ends at its tip target (it ended 1.3 % short at
+    L = 0.7 m when the target used Table 1's L)."""
     m = fx.physical_model(0.0)
     d = mujoco.MjData(m)
     d.qpos[0] = 0.5
+    d.qpos[1:] = 0.02
     mujoco.mj_forward(m, d)
-    bent = fx.TipCoordinates(m, L=2.0)(d)
-    assert bent[4] == pytest.approx(bent[0] + bent[2] / 2.0, abs=1e-15)
+    a, b = fx.TipCoordinates(m)(d), fx.TipCoordinates(m, L=2.0)(d)
+    assert abs(a[2]) > 0.01 and a[:4] == b[:4]
+    assert b[4] == pytest.approx(b[0] + b[2] / 2.0, abs=1e-15) and a[4] - b[4] > 1e-3
     with pytest.raises(ParameterError, match="parameter L="):
         fx.TipCoordinates(m, L=0.0)
+    t1 = fx.TABLE1.replace(L=0.7)
+    run = fx.run_physical(2.115, controller="shaped", t1=t1)
+    assert run.diverged_at is None
+    assert run.phi[-1] == pytest.approx(1.0, abs=0.02 * 1.0)           # the issue's 2 % of the 1 rad move
+    model = fx.physical_model(2.115, beam=fx.Beam.from_params(t1, fx.PROGRAM))
+    dl = mujoco.MjData(model)
+    dl.qpos[:] = run.qpos[-1]
+    mujoco.mj_kinematics(model, dl)
+    th, _, V, _, phi = fx.TipCoordinates(model, 0.7)(dl)
+    assert run.phi[-1] == pytest.approx(th + V / 0.7, abs=1e-12)
 
 
 def test_thesis_controller_step_allocates_nothing_that_grows():

@@ -27,7 +27,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..bench import BenchCase
-from ..errors import NonFiniteStateError, ParameterError, check_count, check_finite_number
+from ..errors import NonFiniteStateError, ParameterError, check_count, check_finite_number, parse_number
 from ..params import P, ParamSet, assign_to_sets, parse_assignments, refuse_override
 from ..plots import AXIS_COLORS, COLORS, new_figure, save
 from ..reference import flexible_beam as eb
@@ -379,7 +379,8 @@ class TipCoordinates:
     θ = hub angle (positive up); V = tip displacement normal to the hub line (the ERLS link; the
     program's shape function is clamped at the hub, ψ'(−L) = 0); Φ = θ + V/L.  The ids are looked up and
     the buffers allocated once: a controller calls it at every physics step.  ``L``: the link length of
-    the run's Table 1 [m].
+    the run's Table 1 [m].  The kinematics are recomputed from ``data.qpos`` first (3 µs here): after
+    ``mj_step`` the sites are those of the state before the step, so V would lag θ, θ̇ by one step.
     """
 
     def __init__(self, model: mujoco.MjModel, L: float | None = None):
@@ -392,6 +393,8 @@ class TipCoordinates:
         self._v = np.zeros(3)
 
     def __call__(self, data: mujoco.MjData) -> tuple[float, float, float, float, float]:
+        mujoco.mj_kinematics(self.model, data)          # the sites and the Jacobian at this qpos
+        mujoco.mj_comPos(self.model, data)
         th, thd = float(data.qpos[self.hub_q]), float(data.qvel[self.hub_v])
         tip, hub = data.site_xpos[self.tip], data.site_xpos[self.hub_site]
         px, pz = float(tip[0] - hub[0]), float(tip[2] - hub[2])
@@ -560,11 +563,13 @@ class PhysicalRun:
     current_commanded: np.ndarray | None = None     # what the controller asked for [mA], before the 15 mA clamp
 
 
-def hub_angle_for_tip(model: mujoco.MjModel, tip_angle: float) -> float:
-    """θ* with θ* + V_s(θ*)/L = tip_angle (static sag from the MuJoCo equilibrium), by secant."""
+def hub_angle_for_tip(model: mujoco.MjModel, tip_angle: float, L: float | None = None) -> float:
+    """θ* with θ* + V_s(θ*)/L = tip_angle (static sag from the MuJoCo equilibrium), by secant; ``L``:
+    the run's link length (default Table 1's)."""
+    tip = TipCoordinates(model, L)
+
     def phi_of(th):
-        d = static_equilibrium(model, th)
-        return tip_coordinates(model, d)[4]
+        return tip(static_equilibrium(model, th))[4]
     a, b = tip_angle, tip_angle + 0.05
     fa, fb = phi_of(a) - tip_angle, phi_of(b) - tip_angle
     for _ in range(30):
@@ -627,7 +632,7 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
         duration = 5.0 if duration is None else duration
         meta.update(kv=kv, kp=kp)
     elif controller == "shaped":
-        th_star = hub_angle_for_tip(model, target)
+        th_star = hub_angle_for_tip(model, target, t1.si("L"))
         w1 = clamped_frequency_at(model, th_star)
         ctl = ShapedHubServo(drive, theta0=0.0, theta_star=th_star, omega1=w1, move_time=move_time,
                              shaping=shaping, hold_torque=hold)
@@ -671,8 +676,9 @@ def motion_metrics(t, y, target, *, after: float = 0.0, band: float = 0.02) -> d
 # ---------------------------------------------------------------------------------------------
 # Linear analysis: zeros of τ → Φ on the physical arm (why computed torque on Φ fails)
 # ---------------------------------------------------------------------------------------------
-def linear_plant(model: mujoco.MjModel, hub_angle: float = 0.0):
-    """(A, B, C_phi, C_theta) of the MuJoCo arm linearised at its static equilibrium (torque input)."""
+def linear_plant(model: mujoco.MjModel, hub_angle: float = 0.0, L: float | None = None):
+    """(A, B, C_phi, C_theta) of the MuJoCo arm linearised at its static equilibrium (torque input);
+    ``L``: the link length in Φ = θ + V/L (default Table 1's)."""
     d = static_equilibrium(model, hub_angle)
     hub_dof = model.jnt_dofadr[model.joint("hub").id]
     d.ctrl[0] = d.qfrc_bias[hub_dof]
@@ -707,11 +713,13 @@ def linear_plant(model: mujoco.MjModel, hub_angle: float = 0.0):
     um[0] -= 1.0
     B[nv:, 0] = (qacc(q0, v0, up) - qacc(q0, v0, um)) / 2.0
     # output Φ = θ + V/L linearised numerically
+    tip = TipCoordinates(model, L)
+
     def phi(qpos):
         dd = mujoco.MjData(model)
         dd.qpos[:] = qpos
         mujoco.mj_forward(model, dd)
-        return tip_coordinates(model, dd)[4]
+        return tip(dd)[4]
     Cphi = np.zeros((1, 2 * nv))
     for i in range(nv):
         dq = np.zeros(nv)
@@ -1787,7 +1795,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 def _parse_gains(s: str):
     try:
-        kv, kp = (float(x) for x in str(s).split(","))
+        kv, kp = (parse_number(x) for x in str(s).split(","))
     except ValueError:
         raise ParameterError("--gains", s, "KV,KP (two numbers)") from None
     kv = check_finite_number("--gains KV", kv, lo=0.0, hi=1e3, lo_open=True)
