@@ -105,6 +105,15 @@ def test_a_number_written_with_an_underscore_is_refused(capsys):
     assert check_finite_number("load", " 0.5 ", lo=0.0) == 0.5
     assert main(["run", "rectangular", "--load", "0_5"]) == 2
     assert "--load" in _err(capsys)
+    for argv, option in ((["run", "revolute", "--step", "1_0,1,1"], "--step"),          # parse_vector
+                         (["run", "flexible", "--gains", "8_0,16"], "--gains"),          # its own parser
+                         (["critical-load", "rectangular", "--probes", "1_6"], "--probes"),   # argparse type
+                         (["reproduce", "--jobs", "1_6"], "--jobs")):
+        try:
+            code = main(argv)
+        except SystemExit as exc:           # argparse's own type errors exit from the parser
+            code = exc.code
+        assert code == 2 and f"parameter {option}=" in _err(capsys), argv
 
 
 def test_parse_assignments_takes_one_string_as_one_item():
@@ -275,6 +284,13 @@ def test_new_figure_refuses_bad_sizes(kw, name):
     from mjarm import plots
     with pytest.raises(ParameterError, match=name):
         plots.new_figure(**kw)
+
+
+@pytest.mark.parametrize("figsize", [(0, 0), (float("nan"), 3), (7,), 7, "ab", (True, 3), (1e3, 3)])
+def test_new_figure_3d_refuses_bad_sizes(figsize):
+    from mjarm import plots
+    with pytest.raises(ParameterError, match="parameter figsize="):
+        plots.new_figure_3d(figsize=figsize)
 
 
 @pytest.mark.parametrize("rel", ["a.pdf", "b.jpg", "noext", "a.txt", "afile/x.png", ".", ""])

@@ -266,8 +266,8 @@ def test_the_command_line_starts_without_the_heavy_packages():
     import sys
 
     from mjarm import report
-    heavy = ("matplotlib.pyplot", *report.LAZY_IMPORTS)
+    heavy = sorted({"matplotlib", *(m.split(".")[0] for m in report.LAZY_IMPORTS)})   # any of their modules
     code = ("import sys; from mjarm.cli import build_parser; build_parser(); "
-            f"print(','.join(m for m in {heavy!r} if m in sys.modules))")
+            f"print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in {heavy!r})))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert out.stdout.strip() == "", f"imported at start-up: {out.stdout.strip()}"

@@ -19,7 +19,8 @@ import json
 import re
 import sys
 
-from .errors import MjarmError, NonFiniteStateError, ParameterError, check_output_file, check_writable_dir
+from .errors import (MjarmError, NonFiniteStateError, ParameterError, check_output_file, check_writable_dir,
+                     whole_number)
 from .results import jsonable
 
 
@@ -32,12 +33,12 @@ class _Parser(argparse.ArgumentParser):
         # and "-inf", and lists that start negative ("--step -1,1,1", "--gains -1,16"): values, not options
         self._negative_number_matcher = re.compile(rf"^-{num}(?:,\s*[-+]?{num})*$", re.IGNORECASE)
 
-    _BAD_NUMBER = re.compile(r"argument (\S+?)(?:/\S+)?: invalid (float|int) value: (.*)$")
+    _BAD_NUMBER = re.compile(r"argument (\S+?)(?:/\S+)?: invalid (float|int|whole_number) value: (.*)$")
 
     def error(self, message):  # argparse's own errors: exit 2 with one line
         m = self._BAD_NUMBER.match(message)
         if m:                   # in the package's own form: the option, the value, what is allowed
-            kind = "a number" if m.group(2) == "float" else "a whole number written without an exponent"
+            kind = "a number" if m.group(2) == "float" else "a whole number written without an exponent or '_'"
             message = f"invalid parameter {m.group(1)}={m.group(3)}: allowed {kind}"
         self.print_usage(sys.stderr)
         print(f"mjarm: error: {message}", file=sys.stderr)
@@ -75,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
         except (ImportError, AttributeError):  # pragma: no cover - optional module absent or incomplete
             sp.set_defaults(_main=None)
     bench = sub.add_parser("bench", help="per-step cost: raw mj_step, controlled step, reference (every system)")
-    bench.add_argument("--steps", type=int, default=None,
+    bench.add_argument("--steps", type=whole_number, default=None,
                        help="steps of the rectangular arm's detailed figures (100 to 10000000; default 20000)")
     bench.add_argument("--system", action="append", default=None, metavar="NAME",
                        help="only this system's case(s) (repeatable; default every system, and the "

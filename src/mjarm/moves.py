@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .errors import ParameterError, check_count, check_finite_number
+from .errors import ParameterError, check_count, check_finite_number, parse_number
 
 
 @dataclasses.dataclass
@@ -128,7 +128,7 @@ def parse_vector(option: str, text: str | None, n: int, *, lo: float, hi: float,
     if not str(text).strip():
         raise ParameterError(option, text, allowed)
     try:
-        values = [float(s) for s in text.split(",")]
+        values = [parse_number(s) for s in text.split(",")]
     except ValueError:
         raise ParameterError(option, text, allowed) from None
     if len(values) != n:

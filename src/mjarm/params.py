@@ -15,7 +15,8 @@ import dataclasses
 import math
 from collections.abc import Iterator, Mapping
 
-from .errors import ParameterError, UnknownParameterError, check_finite_number, is_bool, range_text
+from .errors import (ParameterError, UnknownParameterError, check_finite_number, is_bool, parse_number,
+                     range_text)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -238,11 +239,10 @@ def parse_assignments(items: list[str] | None, *, option: str = "--set") -> dict
         if k in out:                # two values for one name: neither silently wins
             raise ParameterError(option, item, f"each NAME once ({k} is already set to {out[k]:g})")
         try:
-            if "_" in val:                   # float("1_0") is 10: a typo, not a digit separator
-                raise ValueError(val)
-            out[k] = float(val.strip())      # range and finiteness are checked by Param.with_value
+            out[k] = parse_number(val.strip())   # range and finiteness are checked by Param.with_value
         except ValueError:
-            raise ParameterError(k, val.strip(), "a number (written without '_')") from None
+            raise ParameterError(k, val.strip(), "a number" + (" (written without '_')" if "_" in val else "")) \
+                from None
     return out
 
 

@@ -44,20 +44,25 @@ MAX_AXES = 100     # rows (and columns) of one figure: a bound against typos, no
 MAX_INCHES = 100.0  # width / height [in]: the same kind of bound (the figures are <= 10 in)
 
 
+def _check_figsize(figsize) -> None:
+    from .errors import ParameterError
+    allowed = f"None or (width, height) in inches, each a finite number in (0, {MAX_INCHES:g}]"
+    try:
+        w, h = figsize
+    except (TypeError, ValueError):
+        raise ParameterError("figsize", figsize, allowed) from None
+    for x in (w, h):
+        if isinstance(x, bool) or not isinstance(x, numbers.Real) or not 0.0 < x <= MAX_INCHES:
+            raise ParameterError("figsize", figsize, allowed)       # NaN fails 0 < x too
+
+
 def new_figure(nrows: int = 1, ncols: int = 1, *, title: str = "", figsize=None, sharex=False):
     """A styled figure and its axes array (always 2-D: ``axes[row, col]``)."""
-    from .errors import ParameterError, check_count
+    from .errors import check_count
     check_count("nrows", nrows, lo=1, hi=MAX_AXES, what="rows of axes")
     check_count("ncols", ncols, lo=1, hi=MAX_AXES, what="columns of axes")
     if figsize is not None:
-        allowed = f"None or (width, height) in inches, each a finite number in (0, {MAX_INCHES:g}]"
-        try:
-            w, h = figsize
-        except (TypeError, ValueError):
-            raise ParameterError("figsize", figsize, allowed) from None
-        for x in (w, h):
-            if isinstance(x, bool) or not isinstance(x, numbers.Real) or not 0.0 < x <= MAX_INCHES:
-                raise ParameterError("figsize", figsize, allowed)       # NaN fails 0 < x too
+        _check_figsize(figsize)
     plt = _pyplot()
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(nrows, ncols, figsize=figsize or STYLE["figure.figsize"], squeeze=False,
@@ -73,11 +78,7 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, title: str = "", figsize=None,
 
 def new_figure_3d(*, title: str = "", figsize=(7.0, 5.0)):
     """A styled figure with one 3-D axes (a surface over two parameters), and the axes."""
-    from .errors import ParameterError
-    w, h = figsize
-    for x in (w, h):
-        if isinstance(x, bool) or not isinstance(x, numbers.Real) or not 0.0 < x <= MAX_INCHES:
-            raise ParameterError("figsize", figsize, f"(width, height) in inches, each in (0, {MAX_INCHES:g}]")
+    _check_figsize(figsize)
     plt = _pyplot()
     with plt.rc_context(STYLE):
         fig = plt.figure(figsize=figsize)

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MjarmError, ParameterError, check_count, check_finite_number
+from .errors import MjarmError, ParameterError, check_count, check_finite_number, whole_number
 from .params import ParamSet, parse_assignments, refuse_override
 
 SCHEMA = "mjarm-sweep/1"
@@ -1111,18 +1111,18 @@ def add_arguments(parser) -> None:
                         "module with a SweepAdapter")
     parser.add_argument("--grid", action="append", default=[], metavar="NAME=LO:HI:N",
                         help="grid factor, N levels from LO to HI (source units); repeatable: full product")
-    parser.add_argument("--monte-carlo", type=int, default=None, metavar="N", help="N Monte Carlo samples")
+    parser.add_argument("--monte-carlo", type=whole_number, default=None, metavar="N", help="N Monte Carlo samples")
     parser.add_argument("--spread", action="append", default=[], metavar="NAME=±X%|NAME=LO:HI",
                         help="Monte Carlo factor, uniform within ±X%% of the base value or on [LO, HI]; repeatable")
     parser.add_argument("--metric", action="append", default=[], metavar="NAME",
                         help="metric to compute (repeatable; default: the system's, e.g. move_time_s, critical_load)")
-    parser.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
+    parser.add_argument("--seed", type=whole_number, default=0, help="Monte Carlo seed (default 0)")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="output directory (default sweeps/<system>-<fingerprint>); rerun to resume")
-    parser.add_argument("--workers", type=int, default=1, help="MuJoCo threads / processes / dask workers")
+    parser.add_argument("--workers", type=whole_number, default=1, help="MuJoCo threads / processes / dask workers")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="join a running dask scheduler")
     parser.add_argument("--engine", default="auto", help="auto | batch | processes | dask")
-    parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="runs per chunk (unit of resume)")
+    parser.add_argument("--chunk-size", type=whole_number, default=DEFAULT_CHUNK, help="runs per chunk (unit of resume)")
     parser.add_argument("--format", default="parquet", help="parquet | csv")
     parser.add_argument("--params", default=None, help="base parameter set (default: the system's: as-run, "
                         "revolute published)")
@@ -1130,7 +1130,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
                         help="adapter option, e.g. cl_tol=0.005, duration=0.08")
     parser.add_argument("--gravity", action="store_true", help="gravity on (systems that have it)")
-    parser.add_argument("--max-chunks", type=int, default=None, help="compute at most this many chunks, then stop")
+    parser.add_argument("--max-chunks", type=whole_number, default=None, help="compute at most this many chunks, then stop")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-plots", action="store_true", help="no plots")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")

@@ -21,7 +21,7 @@ import numpy as np
 from .. import units as U
 from ..actuators import DCMotorDrive, dcmotor_voltage_scale
 from ..controllers.curve_following import CurveFollower, JointEncoders
-from ..errors import ParameterError, check_count, check_finite_number
+from ..errors import ParameterError, check_count, check_finite_number, whole_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
@@ -541,7 +541,7 @@ def summarize(out: dict) -> str:
 
 def add_critical_load_arguments(parser) -> None:
     _add_common(parser, with_load=False)
-    parser.add_argument("--probes", type=int, default=1, help="parallel probes per bisection round (processes)")
+    parser.add_argument("--probes", type=whole_number, default=1, help="parallel probes per bisection round (processes)")
     parser.add_argument("--max-load", default=CRITICAL_LOAD_HI,
                         help=f"upper end of the search [oz·s²/in] (default {CRITICAL_LOAD_HI:g}; the text's "
                              f"parameters need 4)")

@@ -29,7 +29,7 @@ import numpy as np
 from .. import units as U
 from ..actuators import DCMotorDrive, dcmotor_voltage_scale
 from ..controllers.curve_following import CurveFollower, JointEncoders
-from ..errors import ParameterError, check_count, check_finite_number
+from ..errors import ParameterError, check_count, check_finite_number, whole_number
 from ..models import compile_spec, integrator_by_name, load_spec
 from ..moves import Move, compare_moves as _compare_moves, last_exit as _last_exit, overshoot as _overshoot
 from ..moves import parse_vector, threshold_search
@@ -1334,7 +1334,7 @@ def summarize(out: dict) -> str:
 
 def add_critical_load_arguments(parser) -> None:
     _add_common(parser, with_load=False)
-    parser.add_argument("--probes", type=int, default=2, help="parallel probes per k-section round (processes)")
+    parser.add_argument("--probes", type=whole_number, default=2, help="parallel probes per k-section round (processes)")
     parser.add_argument("--criterion", default=None, help="overshoot (default) | carry (default with --gravity)")
     parser.add_argument("--joints", default="1,2,3", metavar="J[,J...]",
                         help="joints whose overshoot counts, JOINT1-3 (default 1,2,3; the text's criterion is 1)")
