@@ -431,7 +431,8 @@ def test_tip_coordinates_take_the_runs_link_length():
 def test_thesis_controller_step_allocates_nothing_that_grows():
     """The thesis controller on the physical arm runs every 0.2 ms step: the ids are looked up and the
     Jacobian allocated once (it looked them up and allocated p, J·q̇ at every step: 24 → 12.7 µs for the
-    tip coordinates on this machine, the kinematics recomputed from qpos included).  Best of three windows of 1000 calls: < 64 B left, < 1 kB peak."""
+    tip coordinates on this machine, the kinematics recomputed from qpos included).  Best of three windows
+    of 1000 calls: < 64 B left, < 1 kB peak."""
     from _alloc import best_traced_window
     m = fx.physical_model(2.115)
     d0 = fx.static_equilibrium(m, 0.0)
