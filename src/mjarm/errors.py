@@ -59,19 +59,22 @@ def is_bool(x) -> bool:
     return isinstance(x, bool) or (type(x).__name__ in ("bool_", "bool") and type(x).__module__ == "numpy")
 
 
-def parse_number(text) -> float:
-    """``float(text)`` for a number or the text of one, but a ``ValueError`` for Python's digit
-    separator: ``float("1_0")`` is 10, which nobody typing "1_0" on a command line meant."""
+def _no_digit_separator(text):
+    """``text``, or a ``ValueError`` for Python's digit separator: ``float("1_0")`` is 10, which nobody
+    typing "1_0" on a command line meant."""
     if isinstance(text, str) and "_" in text:
         raise ValueError(f"a number written with '_': {text!r}")
-    return float(text)
+    return text
+
+
+def parse_number(text) -> float:
+    """``float(text)`` for a number or the text of one, without the digit separator."""
+    return float(_no_digit_separator(text))
 
 
 def whole_number(text) -> int:
     """The argparse ``type`` of the whole-number options: ``int(text)`` without the digit separator."""
-    if isinstance(text, str) and "_" in text:
-        raise ValueError(f"a number written with '_': {text!r}")
-    return int(text)
+    return int(_no_digit_separator(text))
 
 
 def check_finite_number(name: str, value, *, lo: float | None = None, hi: float | None = None,
@@ -85,7 +88,7 @@ def check_finite_number(name: str, value, *, lo: float | None = None, hi: float 
     if isinstance(value, str) and "_" in value:
         raise ParameterError(name, value, allowed + " (written without '_')")
     try:
-        x = parse_number(value)
+        x = float(value)                # (the digit separator is refused above, with its own message)
     except (TypeError, ValueError):
         raise ParameterError(name, value, allowed) from None
     if not math.isfinite(x):

@@ -718,8 +718,7 @@ def linear_plant(model: mujoco.MjModel, hub_angle: float = 0.0, L: float | None 
     def phi(qpos):
         dd = mujoco.MjData(model)
         dd.qpos[:] = qpos
-        mujoco.mj_forward(model, dd)
-        return tip(dd)[4]
+        return tip(dd)[4]               # (TipCoordinates computes the kinematics at qpos itself)
     Cphi = np.zeros((1, 2 * nv))
     for i in range(nv):
         dq = np.zeros(nv)
