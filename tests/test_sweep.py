@@ -242,8 +242,8 @@ def test_the_critical_load_bracket_options_end_at_the_systems_load_limit():
     span DURATION_RANGE_S (revolute's cl_duration starts at 0: "critical_load's own")."""
     from mjarm.systems import rectangular as R
     from mjarm.systems import revolute as V
-    for ad, mod in ((S.RectangularAdapter, R), (S.RevoluteAdapter, V)):
+    for ad, mod in ((S.RectangularAdapter(), R), (S.RevoluteAdapter(), V)):
         assert ad.OPTION_RANGES["cl_lo"][1] == ad.OPTION_RANGES["cl_hi"][1] == mod.LOAD_MAX
         assert ad.OPTION_RANGES["duration"][:2] == mod.DURATION_RANGE_S
         assert ad.OPTION_RANGES["cl_duration"][1] == mod.DURATION_RANGE_S[1]
-    assert S.RectangularAdapter.OPTION_RANGES["cl_duration"][:2] == R.DURATION_RANGE_S
+    assert S.RectangularAdapter().OPTION_RANGES["cl_duration"][:2] == R.DURATION_RANGE_S

@@ -226,18 +226,18 @@ class RectangularAdapter:
     # stops once the arm has settled (RectangularBatch.settled_speeds); 0, 0: the plain bisection
     OPTIONS = {"duration": 0.08, "cl_duration": 0.12, "cl_lo": 0.0, "cl_hi": 2.0, "cl_tol": 0.005,
                "cl_predicted": 1.0, "cl_settle_stop": 1.0}
-    # (lo, hi, kind): "closed" [lo, hi], "open" (lo, hi], "flag" 0 or 1 (rectangular.run's own limits)
-    # cl_lo / cl_hi up to rectangular.LOAD_MAX (100 oz·s²/in), durations rectangular.DURATION_RANGE_S
-    # (test_sweep checks that they agree)
-    OPTION_RANGES = {"duration": (1e-4, 10.0, "closed"), "cl_duration": (1e-4, 10.0, "closed"),
-                     "cl_lo": (0.0, 100.0, "closed"), "cl_hi": (0.0, 100.0, "open"), "cl_tol": (0.0, 1.0, "open"),
-                     "cl_predicted": (0, 1, "flag"), "cl_settle_stop": (0, 1, "flag")}
     FACTOR_UNITS = {"load": "oz·s²/in"}
     DEFAULT_PARAMS = "as-run"
 
     def __init__(self):
         from .systems import rectangular as R
         self.R = R
+        # (lo, hi, kind): "closed" [lo, hi], "open" (lo, hi], "flag" 0 or 1; rectangular.run's own limits
+        d, load = R.DURATION_RANGE_S, R.LOAD_MAX
+        self.OPTION_RANGES = {"duration": (*d, "closed"), "cl_duration": (*d, "closed"),
+                              "cl_lo": (0.0, load, "closed"), "cl_hi": (0.0, load, "open"),
+                              "cl_tol": (0.0, 1.0, "open"), "cl_predicted": (0, 1, "flag"),
+                              "cl_settle_stop": (0, 1, "flag")}
 
     def base(self, params: str, sets: dict) -> ParamSet:
         p = self.R.param_set(params)
@@ -370,12 +370,6 @@ class RevoluteAdapter:
     # cl_duration 0: revolute.critical_load's own (1 s with gravity, 0.6 s without); cl_predicted as rectangular
     OPTIONS = {"duration": 1.0, "cl_duration": 0.0, "cl_lo": 0.0, "cl_hi": 0.4, "cl_tol": 0.002, "cl_probes": 2.0,
                "cl_predicted": 1.0}
-    # (lo, hi, kind) as RectangularAdapter's; "count" a whole number; cl_duration 0 = critical_load's own
-    # cl_lo / cl_hi up to revolute.LOAD_MAX (10 oz·s²/in), durations up to revolute.DURATION_RANGE_S
-    # (test_sweep checks that they agree)
-    OPTION_RANGES = {"duration": (1e-3, 20.0, "closed"), "cl_duration": (0.0, 20.0, "closed"),
-                     "cl_lo": (0.0, 10.0, "closed"), "cl_hi": (0.0, 10.0, "open"), "cl_tol": (0.0, 1.0, "open"),
-                     "cl_probes": (1, 64, "count"), "cl_predicted": (0, 1, "flag")}
     FACTOR_UNITS = {"load": "oz·s²/in", "delay3": "s"}
     DEFAULT_PARAMS = "published"
     _KEYS = {"move_time_s": "move_time_s", "joint2_min_position_rad": "joint2_min_position",
@@ -386,6 +380,12 @@ class RevoluteAdapter:
     def __init__(self):
         from .systems import revolute as V
         self.V = V
+        # (lo, hi, kind) as RectangularAdapter's; "count" a whole number; cl_duration 0 = critical_load's own
+        d, load = V.DURATION_RANGE_S, V.LOAD_MAX
+        self.OPTION_RANGES = {"duration": (*d, "closed"), "cl_duration": (0.0, d[1], "closed"),
+                              "cl_lo": (0.0, load, "closed"), "cl_hi": (0.0, load, "open"),
+                              "cl_tol": (0.0, 1.0, "open"), "cl_probes": (1, 64, "count"),
+                              "cl_predicted": (0, 1, "flag")}
 
     def base(self, params: str, sets: dict) -> ParamSet:
         p = self.V.param_set(params)
