@@ -15,7 +15,7 @@ import dataclasses
 import math
 from collections.abc import Iterator, Mapping
 
-from .errors import (ParameterError, UnknownParameterError, check_finite_number, is_bool, parse_number,
+from .errors import (ParameterError, UnknownParameterError, check_finite_number, parse_number,
                      range_text)
 
 
@@ -69,8 +69,6 @@ class Param:
 
     def _validated(self, value) -> float:
         """``float(value)`` if this parameter can take it, else ParameterError naming the range."""
-        if is_bool(value) and self.unit != "flag":
-            raise ParameterError(self.name, value, f"a number in {self.unit} (a boolean is taken only by a flag)")
         v = check_finite_number(self.name, value, lo=self.lo, hi=self.hi, lo_open=self.lo_open,
                                 allow_bool=self.unit == "flag")
         if self.integer and not v.is_integer():

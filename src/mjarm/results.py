@@ -61,7 +61,7 @@ class Comparison:
             if tol is not None and not (_is_number(tol) and 0.0 <= tol < math.inf):
                 raise ParameterError(name, tol, "None or a finite number >= 0")
         sv = self.source_value
-        if type(sv).__name__ == "ndarray" and getattr(sv, "ndim", None) == 1:
+        if isinstance(sv, np.ndarray) and sv.ndim == 1:
             sv = self.source_value = tuple(sv.tolist())         # a band as an array: judged as a band
         if isinstance(sv, (list, tuple)):
             if not (len(sv) == 2 and all(_is_number(x) and math.isfinite(x) for x in sv) and sv[0] <= sv[1]):

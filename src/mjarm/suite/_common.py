@@ -76,14 +76,14 @@ class Task(base.Task):
         A bounded action beyond its spec is not an error (the amplifier or valve saturates, as the
         hardware does); a wrong length, a non-number or a NaN / inf is.
         """
-        allowed = f"{n} finite number{'s' if n > 1 else ''} (the action spec's shape ({n},))"
         a = np.asarray(action)
-        if a.dtype.kind not in "iuf":                # real numbers only: not "1.5", True or 1j
-            raise ParameterError("action", action, allowed)
-        a = a.astype(float, copy=False)
-        if a.size != n or a.ndim > 1 or not np.all(np.isfinite(a)):
-            raise ParameterError("action", action, allowed)
-        return a.reshape(n)
+        if a.dtype.kind in "iuf":                    # real numbers only: not "1.5", True or 1j
+            a = a.astype(float, copy=False)
+            if a.size == n and a.ndim <= 1 and np.all(np.isfinite(a)):
+                return a.reshape(n)
+        # (the message is built on the error path only: this runs at every control step)
+        raise ParameterError("action", action, f"{n} finite number{'s' if n > 1 else ''} (the action spec's "
+                                               f"shape ({n},))")
 
 
 def bounded_action_spec(names, lo, hi) -> specs.BoundedArray:
