@@ -2,6 +2,7 @@
 simulation that turns non-finite stops with NonFiniteStateError: the cases an audit of the public
 functions found silent (a wrong answer returned as if fine) or failing with a raw numpy error."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -12,6 +13,14 @@ from mjarm.systems import flexible as fx
 from mjarm.systems import pickplace as pp
 from mjarm.systems import pogo
 from mjarm.systems import rectangular as R
+
+
+def _named(name: str) -> str:
+    """The match of a ParameterError whose parameter part (before '=') names ``name`` (a plain name, or a
+    regex when it holds a backslash), not any message that mentions the word elsewhere."""
+    pat = name if "\\" in name else re.escape(name)
+    return rf"parameter [^=]*(?<!\w){pat}(?!\w)[^=]*="
+
 
 
 @pytest.mark.parametrize("duration, name", [(-1.0, "duration"), (float("nan"), "duration"), (0.0, "duration"),
@@ -69,7 +78,7 @@ def test_balance_batch_does_not_report_a_diverged_run_as_recovered():
 def test_pickplace_run_refuses_what_it_would_ignore_or_mislabel(kw, name):
     """mct/adaptive with law='textbook' ran the printed law under the textbook label; the motor drive's
     gear and rotor model were dropped with the torque drive."""
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         pp.run(**kw)
 
 
@@ -108,7 +117,7 @@ def test_rectangular_pickup_and_disturbance_are_not_combined_silently():
 def test_agv_run_loop_refuses_what_it_would_truncate_or_ignore(kw, name):
     from mjarm.systems import agv
     args = {"reference": agv.StepReference(1.0), "duration": 0.01, **kw}
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         agv.run_loop(agv.PUBLISHED, **args)
     with pytest.raises(ParameterError, match="which"):
         agv.SpeedLoop(3, period=0.05)                   # used to build controller 2
@@ -179,7 +188,7 @@ def test_the_reference_replays_check_their_inputs_like_the_mujoco_runs():
 ])
 def test_a_sweep_design_is_checked_when_made(make, name):
     from mjarm import sweep
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         make(sweep)
 
 
@@ -207,7 +216,7 @@ def test_drives_refuse_unknown_actuators_and_non_positive_constants():
             DCMotorDrive(model, R.ACTUATORS, scale)
     good = dict(kt=1.0, ke=1.0, resistance=1.0, inductance=1e-3, bm=0.0, vsat=10.0)
     for name in ("kt", "ke", "resistance", "inductance", "vsat"):
-        with pytest.raises(ParameterError, match=name):
+        with pytest.raises(ParameterError, match=_named(name)):
             TorqueCommandMotorDrive(model, R.ACTUATORS, **{**good, name: 0.0})
     with pytest.raises(ParameterError, match="bm"):
         TorqueCommandMotorDrive(model, R.ACTUATORS, **{**good, "bm": -1.0})
@@ -238,7 +247,7 @@ def test_the_suite_refuses_a_bad_action_with_the_spec_shape():
                                       ({"omega": float("nan"), "zeta": 0.0}, "omega"),
                                       ({"omega": 10.0, "zeta": -0.1}, "zeta")])
 def test_zv_shaper_refuses_a_zero_frequency_and_an_overdamped_mode(kw, name):
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         fx.zv_shaper(**kw)
 
 
@@ -248,7 +257,7 @@ def test_zv_shaper_refuses_a_zero_frequency_and_an_overdamped_mode(kw, name):
 def test_choose_delay3_refuses_a_margin_or_start_pose_it_cannot_use(kw, name):
     """A margin ≤ 0 gave d_min ≤ 0, a delay that cannot remove the reverse motion, reported feasible."""
     from mjarm.systems import revolute as V
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         V.choose_delay3(V.PUBLISHED, refine=False, **kw)
 
 
@@ -296,7 +305,7 @@ def test_pickplace_metrics_of_a_run_shorter_than_a_second():
 def test_pogo_voltage_parameters_share_the_runs_bound():
     """--set V_feas=80 used to be accepted (parameter bound 100 V) although a run or map takes ≤ VOLTS_MAX."""
     for name in ("Vmax", "Vm", "V_feas"):
-        with pytest.raises(ParameterError, match=name):
+        with pytest.raises(ParameterError, match=_named(name)):
             pogo.AS_RUN.replace(**{name: pogo.VOLTS_MAX + 1.0})
         assert pogo.AS_RUN.replace(**{name: pogo.VOLTS_MAX}).v(name) == pogo.VOLTS_MAX
 
@@ -311,9 +320,9 @@ def test_the_batch_searches_and_moves_refuse_what_would_hang_or_return_nothing()
     for kw, name in (({"tol": 0.0}, "tol"), ({"lo": 1.0}, "lo"), ({"probes": 0}, "probes"),
                      ({"hi": float("nan")}, "hi")):
         args = {"lo": 0.0, "hi": 1.0, "tol": 0.01, "probes": 1, **kw}
-        with pytest.raises(ParameterError, match=name):
+        with pytest.raises(ParameterError, match=_named(name)):
             ksection_search(probe, 2, **args)
-        with pytest.raises(ParameterError, match=name):
+        with pytest.raises(ParameterError, match=_named(name)):
             predicted_threshold_search(probe, 2, np.ones((2, 1)), **args)
     res = ksection_search(probe, 2, lo=0.0, hi=1.0, tol=0.01)
     assert np.all(np.abs(res["hi"] - 0.5) <= 0.01) and np.all(res["lo"] <= 0.5)

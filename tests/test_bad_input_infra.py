@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,14 @@ import pytest
 from mjarm.cli import main
 from mjarm.errors import ParameterError, UnknownParameterError
 from mjarm.params import P, ParamSet, assign_to_sets, parse_assignments
+
+
+def _named(name: str) -> str:
+    """The match of a ParameterError whose parameter part (before '=') names ``name`` (a plain name, or a
+    regex when it holds a backslash), not any message that mentions the word elsewhere."""
+    pat = name if "\\" in name else re.escape(name)
+    return rf"parameter [^=]*(?<!\w){pat}(?!\w)[^=]*="
+
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -65,7 +74,7 @@ def test_a_table_entry_is_checked_like_a_set_value(kw, name):
     args = dict(name="x", value=1.0, unit="m", to_si=1.0, si_unit="m", source="s")
     lo_hi = {k: kw.pop(k) for k in ("lo", "hi") if k in kw}
     args.update(kw)
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         P(**args, **lo_hi)
 
 
@@ -147,7 +156,7 @@ def _cmp(**kw):
 @pytest.mark.parametrize("name, bad", [("rtol", -0.1), ("rtol", float("nan")), ("rtol", float("inf")),
                                        ("rtol", "0.1"), ("rtol", True), ("atol", -1.0), ("atol", float("nan"))])
 def test_a_tolerance_is_none_or_a_finite_number_at_least_zero(name, bad):
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         _cmp(**{name: bad})
 
 
@@ -161,7 +170,7 @@ def test_a_source_value_is_a_finite_number_an_ordered_band_or_a_text(sv):
 @pytest.mark.parametrize("name, v", [("value", "1.0"), ("value", True), ("value", np.array([1.0])), ("value", [1.0]),
                                      ("value_text_params", "x")])
 def test_a_value_compared_with_a_number_is_a_number(name, v):
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         _cmp(**{name: v})
 
 
@@ -282,7 +291,7 @@ def test_experiment_context_checks_its_fields(tmp_path):
 ])
 def test_new_figure_refuses_bad_sizes(kw, name):
     from mjarm import plots
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         plots.new_figure(**kw)
 
 
@@ -357,7 +366,7 @@ def test_render_states_refuses_bad_arguments_before_rendering(tmp_path, monkeypa
     m = mujoco.MjModel.from_xml_string(ROD)
     args = dict(times=_T, qpos=np.sin(100 * _T)[:, None], path="v.mp4", camera="side", width=64, height=48)
     args.update(kw)
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         render.render_states(m, args.pop("times"), args.pop("qpos"), args.pop("path"), **args)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]          # nothing written
 
@@ -381,7 +390,7 @@ def test_reproduce_refuses_bad_options_before_running(tmp_path, kw, name):
     args = dict(out_dir=tmp_path / "r", only="flexible.hydraulic_step", jobs=1, video=False, progress=False,
                 browser=False)
     args.update(kw)
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         report.reproduce(args.pop("out_dir"), **args)
     assert not (tmp_path / "r").exists()
 
@@ -435,7 +444,7 @@ def _case(**kw):
 ])
 def test_measure_case_refuses_nothing_to_time(kw, repeats, name):
     from mjarm import bench
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError, match=_named(name)):
         bench.measure_case(_case(**kw), repeats=repeats)
 
 
