@@ -269,6 +269,14 @@ def test_dangling_errata_reference_is_reported(fakes, tmp_path, monkeypatch):
                                           "in docs/errata/*.md"]
 
 
+def test_a_bad_option_creates_no_report_folder(fakes, tmp_path):
+    """`mjarm reproduce --only nosuch --out new/dir` exits 2 and leaves no folder behind (the CLI's own
+    --out check created it before reproduce's option checks ran)."""
+    from mjarm.cli import main
+    assert main(["reproduce", "--no-video", "--jobs", "1", "--only", "nosuch", "--out", str(tmp_path / "new" / "a")]) == 2
+    assert not (tmp_path / "new").exists()
+
+
 def test_a_missing_errata_folder_is_refused_before_the_run(fakes, tmp_path, monkeypatch, capsys):
     """$MJARM_ERRATA naming no folder gave a report without errata, every 'explained' quantity dangling.
     It is refused before anything runs and before the earlier report in --out is deleted."""

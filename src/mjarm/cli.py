@@ -90,6 +90,8 @@ def _check_output_paths(args) -> None:
     ``--video FILE``, ``--out DIR``), instead of failing with a traceback after it."""
     for option, attr, what in (("--plots", "plots", "the plots"), ("--out", "out", "the output")):
         val = getattr(args, attr, None)
+        if option == "--out" and args.command == "reproduce":
+            continue            # reproduce checks (and creates) it itself, after its other options
         if isinstance(val, str):
             check_writable_dir(option, val, what)
     video = getattr(args, "video", None)
