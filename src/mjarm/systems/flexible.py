@@ -177,6 +177,8 @@ DEFAULT_N = 16
 DEFAULT_LAYOUT = "hencky"
 DEFAULT_ZETA_STRUCT = 0.01       # assumed structural damping ratio of the first clamped mode (steel)
 TIMESTEP = 2e-4
+TIMESTEP_MAX_S = 1e-2     # a bound against typos (50 × TIMESTEP, the program's DELT 6 ms rounded up), not a
+#                          stability limit: the beam's stiff modes need steps far below it (TIMESTEP)
 # The payload plate (E002-09): thickness 2e along the beam (its face at the tip), square side h from
 # the program's XIL: J_c/M = (4e² + h²)/12 → h = 0.130176 m (5.125 in = 0.130175 m).
 PAYLOAD_THICKNESS = 2 * payload_offset()
@@ -601,7 +603,7 @@ def run_physical(load_kg: float, *, controller: str = "shaped", target: float = 
             raise ParameterError(name, val, f"unset with controller={controller!r} (it does not read it)")
     load_kg = check_finite_number("load_kg", load_kg, lo=0.0, hi=LOAD_MAX_KG)
     target = check_finite_number("target", target, lo=-3.0, hi=3.0)
-    timestep = check_finite_number("timestep", timestep, lo=0.0, lo_open=True, hi=1e-2)
+    timestep = check_finite_number("timestep", timestep, lo=0.0, lo_open=True, hi=TIMESTEP_MAX_S)
     if duration is not None:
         duration = check_finite_number("duration", duration, lo=timestep, hi=DURATION_MAX_S)   # one step
     if controller == "thesis":
