@@ -348,6 +348,7 @@ _T = np.linspace(0.0, 0.02, 21)
     (dict(fps=10**7), "fps"),
     (dict(time_scale=0), "time_scale"), (dict(time_scale=-1), "time_scale"),
     (dict(time_scale=float("inf")), "time_scale"), (dict(time_scale=1e7), "time_scale"),   # 6e6 frames: a hang
+    (dict(time_scale=1e7, path="sub/deeper/v.mp4"), "time_scale"),       # refused before its folder is made
     (dict(camera="nope"), "camera"), (dict(camera=None), "camera"),
     (dict(times=np.array([])), "times"), (dict(times=_T[::-1].copy()), "times"),
     (dict(times=np.where(_T > 0.01, np.nan, _T)), "times"),

@@ -47,7 +47,7 @@ VIDEO_SUFFIX = ".mp4"
 
 def _check_render_args(model, times, qpos, path, camera, time_scale, label, width, height, fps, before_render,
                        poster):
-    """The validated ``(times, qpos, path)`` of :func:`render_states`, or ParameterError."""
+    """The validated ``(times, qpos, path, number of frames)`` of :func:`render_states`, or ParameterError."""
     from .errors import ParameterError, check_count, check_finite_number, check_output_file
     if not isinstance(model, mujoco.MjModel):
         raise ParameterError("model", model, "a mujoco.MjModel")
@@ -94,7 +94,12 @@ def _check_render_args(model, times, qpos, path, camera, time_scale, label, widt
     if bad.any():
         i = int(np.argmax(bad))
         raise ParameterError("qpos", f"non-finite row {i} (t = {t[i]:.6g} s)", "finite positions at every time")
-    return t, q, check_output_file("path", path, VIDEO_SUFFIX, "H.264 video")
+    span = float(t[-1] - t[0])
+    nframes = max(2, int(round(span * time_scale * fps)) + 1)
+    if nframes > MAX_FRAMES:        # before the path check, which creates the folder
+        raise ParameterError("time_scale", time_scale, f"a value giving at most {MAX_FRAMES} frames (here "
+                             f"{span:g} s simulated x time_scale x fps {fps:g} gives {nframes})")
+    return t, q, check_output_file("path", path, VIDEO_SUFFIX, "H.264 video"), nframes
 
 
 def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, path: str | Path, *,
@@ -114,15 +119,9 @@ def render_states(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray, pa
             model's), times (finite, non-decreasing), qpos (finite, shape (len(times), nq)) or path (a
             writable ``.mp4``; its folder is created).
     """
-    from .errors import ParameterError
-    times, qpos, path = _check_render_args(model, times, qpos, path, camera, time_scale, label, width, height,
-                                           fps, before_render, poster)
+    times, qpos, path, nframes = _check_render_args(model, times, qpos, path, camera, time_scale, label, width,
+                                                    height, fps, before_render, poster)
     span = float(times[-1] - times[0])          # the frame stamp is in ms below 2 s of simulated time, else in s
-    duration_video = span * time_scale
-    nframes = max(2, int(round(duration_video * fps)) + 1)
-    if nframes > MAX_FRAMES:
-        raise ParameterError("time_scale", time_scale, f"a value giving at most {MAX_FRAMES} frames (here "
-                             f"{span:g} s simulated x time_scale x fps {fps:g} gives {nframes})")
     import mediapy
 
     _use_bundled_ffmpeg(mediapy)
