@@ -204,7 +204,7 @@ class Move(_common.Task):
 
 def _make(params, load, target, random, environment_kwargs):
     p = _common.resolve_params(params, PARAM_SETS, flx.PROGRAM)
-    physics = Physics.from_load(check_finite_number("load", load, lo=0.0, hi=20.0), p)
+    physics = Physics.from_load(check_finite_number("load", load, lo=0.0, hi=flx.LOAD_MAX_KG), p)
     return _common.make_environment(physics, Move(target=target, random=random),
                                     defaults={"time_limit": TIME_LIMIT, "control_timestep": CONTROL_TIMESTEP},
                                     environment_kwargs=environment_kwargs)
